@@ -1,0 +1,322 @@
+"""Semi-Eulerization (paper 5.1): make every degree even but (at most) the two path ends.
+
+Two methods, chosen by ``Params.eulerize``:
+
+``greedy``
+    The paper's: the complete graph G_o on the odd vertices, weighted by shortest-path length
+    l(u, v), taken in ascending order; a pair is joined by a direct auxiliary edge when
+    l > kappa d and d < epsilon (d the straight distance), otherwise the edges of its current
+    shortest path are duplicated, or un-duplicated where a duplicate exists (a duplicate weighs
+    minus its original, so paths tend to run over earlier duplicates and cancel them).
+``matching``
+    Optimal: a minimum-weight perfect matching of the odd vertices (the Chinese-postman
+    T-join), each pair costing its shortest-path length, or d where the same kappa/epsilon
+    rule allows a direct edge. Candidates are each odd vertex's ``matching_k`` nearest odd
+    vertices by path length plus its straight-line neighbours within epsilon; two virtual
+    vertices joined to every odd vertex at zero cost leave the two cheapest ends unmatched.
+
+Both finish the same way: duplicated auxiliary edges and duplicated edges shorter than
+``short_duplicate`` are dropped with their duplicates wherever the graph stays connected.
+"""
+from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass
+
+import numpy as np
+import rustworkx as rx
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+from scipy.spatial import cKDTree
+
+from .graph import Graph, _UnionFind
+from .params import Params
+
+_CHUNK = 256  # Dijkstra sources per call: bounds memory at CHUNK x V
+
+
+@dataclass(frozen=True)
+class Eulerized:
+    """A semi-Eulerian graph and how it was made.
+
+    Attributes
+    ----------
+    graph : Graph
+        Every degree even except those of ``start`` and ``end`` (all even when they coincide).
+    start, end : int
+        The vertices the path must start and end at.
+    odd_vertices : int
+        Odd vertices of the input graph (before Eulerization).
+    removed_edges : int
+        Edges dropped with their duplicates by the final clean-up.
+    """
+
+    graph: Graph
+    start: int
+    end: int
+    odd_vertices: int
+    removed_edges: int
+
+
+def _csr(graph: Graph, weights):
+    """Symmetric sparse adjacency keeping the lightest of parallel edges, and its edge ids."""
+    n = graph.n_vertices
+    a = np.concatenate([graph.u, graph.v])
+    b = np.concatenate([graph.v, graph.u])
+    w = np.concatenate([weights, weights])
+    eid = np.concatenate([np.arange(graph.n_edges)] * 2)
+    keep = a != b
+    a, b, w, eid = a[keep], b[keep], w[keep], eid[keep]
+    order = np.lexsort((w, b, a))
+    a, b, w, eid = a[order], b[order], w[order], eid[order]
+    first = np.ones(len(a), bool)
+    first[1:] = (a[1:] != a[:-1]) | (b[1:] != b[:-1])
+    a, b, w, eid = a[first], b[first], w[first], eid[first]
+    # csgraph treats explicit zeros as missing edges: lift zero lengths a little
+    m = csr_matrix((np.maximum(w, 1e-9), (a, b)), shape=(n, n))
+    edge_of = {(int(x), int(y)): int(e) for x, y, e in zip(a, b, eid)}
+    return m, edge_of
+
+
+def _path_edges(pred_row, source, target, edge_of):
+    out = []
+    v = target
+    while v != source:
+        p = pred_row[v]
+        if p < 0:
+            raise RuntimeError("no path between matched vertices")
+        out.append(edge_of[(int(p), int(v))])
+        v = p
+    return out
+
+
+def _match(graph, odd, lengths, params, free_ends):
+    """Pairs of odd vertices, and for each whether a direct edge joins it, by the matching."""
+    m, _ = _csr(graph, lengths)
+    k = min(params.matching_k, len(odd) - 1)
+    pos = {int(v): i for i, v in enumerate(odd)}
+    xy = graph.points[odd]
+    cand = {}
+    near = cKDTree(xy).query_pairs(params.epsilon, output_type="ndarray") if len(odd) > 1 \
+        else np.zeros((0, 2), np.int64)
+    near_of = [[] for _ in odd]
+    for i, j in near:
+        near_of[i].append(j)
+        near_of[j].append(i)
+    for c0 in range(0, len(odd), _CHUNK):
+        rows = dijkstra(m, directed=False, indices=odd[c0:c0 + _CHUNK])
+        for r, row in enumerate(rows):
+            i = c0 + r
+            lo = row[odd]
+            lo[i] = np.inf
+            order = np.argpartition(lo, k - 1)[:k] if k > 0 else []
+            for j in set(int(j) for j in order) | set(near_of[i]):
+                if j == i:
+                    continue
+                l_ij = lo[j]
+                d_ij = float(np.hypot(*(xy[i] - xy[j])))
+                direct = d_ij < params.epsilon and l_ij > params.kappa * d_ij
+                cost = d_ij if direct else l_ij
+                if not np.isfinite(cost):
+                    continue
+                key = (min(i, j), max(i, j))
+                if key not in cand or cost < cand[key][0]:
+                    cand[key] = (cost, direct)
+    big = 1.0 + max((c for c, _ in cand.values()), default=1.0)
+    g = rx.PyGraph()
+    g.add_nodes_from(range(len(odd) + (2 if free_ends else 0)))
+    for (i, j), (cost, _) in cand.items():
+        g.add_edge(i, j, int(round((big - cost) * 100)))
+    if free_ends:
+        # two virtual vertices: whichever odd vertices they take become the path's ends
+        for a in (len(odd), len(odd) + 1):
+            for i in range(len(odd)):
+                g.add_edge(i, a, int(round(big * 100)))
+    mate = rx.max_weight_matching(g, max_cardinality=True, weight_fn=lambda w: w)
+    pairs, ends, matched = [], [], set()
+    for i, j in mate:
+        i, j = min(i, j), max(i, j)
+        matched |= {i, j}
+        if j >= len(odd):
+            ends.append(int(odd[i]))
+            continue
+        pairs.append((int(odd[i]), int(odd[j]), cand[(i, j)][1]))
+    # a sparse candidate graph may lack a perfect matching: pair the rest nearest-first
+    rest = [i for i in range(len(odd)) if i not in matched]
+    if free_ends and len(ends) < 2:
+        while len(ends) < 2 and rest:
+            ends.append(int(odd[rest.pop()]))
+    if rest:
+        rows = dijkstra(m, directed=False, indices=odd[rest])
+        sub = rows[:, odd[rest]]
+        np.fill_diagonal(sub, np.inf)
+        left = set(range(len(rest)))
+        for flat in np.argsort(sub, axis=None):
+            a, b = np.unravel_index(flat, sub.shape)
+            if a in left and b in left and a != b:
+                pairs.append((int(odd[rest[a]]), int(odd[rest[b]]), False))
+                left -= {a, b}
+    return pairs, ends
+
+
+def _dijkstra_signed(adj, source, target):
+    """Shortest path allowing the negative weights of duplicates (label-setting, as the paper
+    notes, only an approximation then). adj[v] = list of (w, edge, other)."""
+    dist = {source: 0.0}
+    prev = {}
+    done = set()
+    heap = [(0.0, source)]
+    while heap:
+        dv, v = heapq.heappop(heap)
+        if v in done:
+            continue
+        done.add(v)
+        if v == target:
+            break
+        for w, e, o in adj[v]:
+            if o in done:
+                continue
+            nd = dv + w()
+            if nd < dist.get(o, np.inf):
+                dist[o] = nd
+                prev[o] = (v, e)
+                heapq.heappush(heap, (nd, o))
+    if target not in prev and target != source:
+        return None
+    out, v = [], target
+    while v != source:
+        v, e = prev[v]
+        out.append(e)
+    return out
+
+
+def _greedy(graph, odd, lengths, params, free_ends, dup):
+    """The paper's greedy pairing; updates ``dup`` in place, returns direct edges and ends."""
+    m, _ = _csr(graph, lengths)
+    lmat = np.vstack([dijkstra(m, directed=False, indices=odd[c:c + _CHUNK])[:, odd]
+                      for c in range(0, len(odd), _CHUNK)]) if len(odd) else np.zeros((0, 0))
+    iu, ju = np.triu_indices(len(odd), 1)
+    lw = lmat[iu, ju]
+    order = np.argsort(lw, kind="stable")
+    adj = [[] for _ in range(graph.n_vertices)]
+    for e, (a, b) in enumerate(zip(graph.u, graph.v)):
+        # a duplicated edge weighs minus its length, so later paths cancel it
+        w = (lambda e=e: -lengths[e] if dup[e] else lengths[e])
+        adj[a].append((w, e, int(b)))
+        adj[b].append((w, e, int(a)))
+    done = np.zeros(len(odd), bool)
+    left = len(odd)
+    stop = 2 if free_ends else 0
+    direct = []
+    for k in order:
+        if left <= stop:
+            break
+        i, j = iu[k], ju[k]
+        if done[i] or done[j]:
+            continue
+        a, b = int(odd[i]), int(odd[j])
+        d = float(np.hypot(*(graph.points[a] - graph.points[b])))
+        if lw[k] > params.kappa * d and d < params.epsilon:
+            direct.append((a, b))
+            w = (lambda d=d: d)
+            adj[a].append((w, -1, b))
+            adj[b].append((w, -1, a))
+        else:
+            p = _dijkstra_signed(adj, a, b)
+            if p is None:
+                continue
+            for e in p:
+                if e >= 0:
+                    dup[e] ^= True
+        done[i] = done[j] = True
+        left -= 2
+    ends = [int(v) for v in odd[~done]]
+    return direct, ends
+
+
+def semi_eulerize(graph: Graph, params: Params = Params(), start=None, end=None) -> Eulerized:
+    """Make ``graph`` semi-Eulerian (section 5.1, with the custom endpoints of 5.3).
+
+    Parameters
+    ----------
+    graph : Graph
+        Connected.
+    params : Params
+        ``eulerize`` picks the method; kappa, epsilon, short_duplicate and matching_k apply.
+    start, end : int, optional
+        Vertices the path must start and end at. Given, a fictitious edge (start, end) joins
+        them during Eulerization so that every other degree becomes even.
+
+    Returns
+    -------
+    Eulerized
+    """
+    lengths = graph.lengths
+    deg = graph.degrees()
+    odd_before = int(np.sum(deg % 2 == 1))
+    parity = deg % 2 == 1
+    custom = start is not None and end is not None
+    if custom and start != end:
+        parity[[start, end]] ^= True   # the fictitious edge (p, q)
+    odd = np.flatnonzero(parity)
+    free_ends = not custom
+    dup = np.zeros(graph.n_edges, bool)
+    direct, ends = [], []
+    if len(odd) > (2 if free_ends else 0):
+        if params.eulerize == "greedy":
+            direct, ends = _greedy(graph, odd, lengths, params, free_ends, dup)
+        else:
+            pairs, ends = _match(graph, odd, lengths, params, free_ends)
+            direct = [(a, b) for a, b, is_direct in pairs if is_direct]
+            walks = [(a, b) for a, b, is_direct in pairs if not is_direct]
+            m, edge_of = _csr(graph, lengths)
+            by_source = {}
+            for a, b in walks:
+                by_source.setdefault(a, []).append(b)
+            sources = np.array(sorted(by_source), np.int64)
+            for c in range(0, len(sources), _CHUNK):
+                _, pred = dijkstra(m, directed=False, indices=sources[c:c + _CHUNK],
+                                   return_predecessors=True)
+                for r, a in enumerate(sources[c:c + _CHUNK]):
+                    for b in by_source[int(a)]:
+                        for e in _path_edges(pred[r], int(a), b, edge_of):
+                            dup[e] ^= True
+    elif free_ends:
+        ends = [int(v) for v in odd]
+
+    # clean-up: drop duplicated auxiliary and short edges with their copies, keeping G connected
+    drop_ok = dup & (graph.aux | (lengths < params.short_duplicate))
+    uf = _UnionFind(graph.n_vertices)
+    for e in np.flatnonzero(~drop_ok):
+        uf.union(graph.u[e], graph.v[e])
+    for a, b in direct:
+        uf.union(a, b)
+    keep = ~drop_ok
+    for e in np.flatnonzero(drop_ok)[np.argsort(lengths[drop_ok], kind="stable")]:
+        if uf.union(graph.u[e], graph.v[e]):
+            keep[e] = True   # a bridge of what is left: it stays, with its duplicate
+    dup &= keep
+    new_index = np.cumsum(keep) - 1
+    dups = np.flatnonzero(dup)
+    out = graph.with_edges(
+        u=np.concatenate([graph.u[dups], [a for a, _ in direct]]),
+        v=np.concatenate([graph.v[dups], [b for _, b in direct]]),
+        polylines=[graph.polylines[e] for e in dups]
+        + [np.array([graph.points[a], graph.points[b]]) for a, b in direct],
+        levels=np.concatenate([graph.levels[dups], np.zeros(len(direct), np.int64)]),
+        aux=np.concatenate([graph.aux[dups], np.ones(len(direct), bool)]),
+        dup_of=np.concatenate([new_index[dups], np.full(len(direct), -1)]),
+        keep=keep,
+    )
+    if custom:
+        s, t = int(start), int(end)
+    elif len(ends) >= 2:
+        s, t = sorted(ends[:2], key=lambda v: (graph.points[v][1], graph.points[v][0]))
+    else:
+        # an Eulerian graph: a closed line, starting and ending at the top-left-most vertex
+        deg_out = out.degrees()
+        cand = np.flatnonzero(deg_out > 0)
+        s = t = int(cand[np.argmin(graph.points[cand, 0] + graph.points[cand, 1])]) \
+            if len(cand) else 0
+    return Eulerized(graph=out, start=s, end=t, odd_vertices=odd_before,
+                     removed_edges=int((~keep).sum()))

@@ -1,0 +1,356 @@
+"""Stage 5, line: an Eulerian path into the continuous line at detail level d (paper 6).
+
+1. Level of detail (6.1): every run of the path made only of edges above level d and
+   auxiliary edges is replaced by the shortest path between its ends among the run's own
+   vertices, drawn as an auxiliary connection. Level n keeps every contour edge.
+2. Trimming (6.2): d_trim(e) = min(lambda, gamma l_e) (eq. 4); at each vertex
+   t(v_i) = min(d_trim(e_(i-1)), d_trim(e_i)) (eq. 5), with d_trim = ``trim_end`` before the
+   first and after the last edge and d_trim = lambda for auxiliary edges, which are not trimmed.
+3. Curves (6.3): the trimmed edges, smoothed, are knots of one centripetal Catmull-Rom spline,
+   so consecutive edges are joined by Catmull-Rom connecting curves; an auxiliary run becomes
+   a curve from the end of the previous edge through its vertices to the start of the next;
+   the second traversal of a duplicated edge runs through its curvature-change points, each
+   inner one pushed sideways by a seeded random distance.
+4. Curls and cusps (6.4): an edge immediately retraced becomes a curl when
+   arccos|o_(i-1) . o_(i+2)| > ``curl_angle`` (eq. 6), else a cusp: two Catmull-Rom curves
+   meeting at the tip with tangents perpendicular to the edge (curl) or rotated by
+   ``cusp_rotation`` towards and away from it (cusp).
+"""
+from __future__ import annotations
+
+import heapq
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+from skimage.measure import approximate_polygon
+
+from .curves import catmull_rom_bezier, flatten, polyline_length
+from .fleury import Walk, end_directions
+from .graph import Graph, _arclength
+from .params import Params
+
+KNOT_SPACING = 6.0   # px between the knots an edge is resampled to
+
+
+@dataclass(frozen=True)
+class Line:
+    """The continuous line at one detail level, in working pixels.
+
+    Attributes
+    ----------
+    beziers : ndarray, shape (m, 4, 2)
+        Consecutive cubic Bezier segments; each starts where the previous one ends.
+    points : ndarray, shape (k, 2)
+        The same line flattened, consecutive points at most 1 px apart.
+    level : int
+    features : tuple of (kind, x, y)
+        Curl and cusp tips, and corners, for the puzzle's dots.
+    stats : dict
+    """
+
+    beziers: np.ndarray
+    points: np.ndarray
+    level: int
+    features: tuple
+    stats: dict
+
+    @property
+    def start(self):
+        return self.points[0]
+
+    @property
+    def end(self):
+        return self.points[-1]
+
+
+def _smooth(poly, sigma):
+    """Gaussian smoothing of a pixel polyline, ends pinned (the edge was split at corners)."""
+    p = np.asarray(poly, float)
+    if sigma <= 0 or len(p) < 5:
+        return p
+    q = gaussian_filter1d(p, sigma, axis=0, mode="nearest")
+    # blend back to the true ends over a couple of sigmas
+    n = len(p)
+    k = np.arange(n)
+    wgt = np.minimum(1.0, np.minimum(k, n - 1 - k) / (2 * sigma))[:, None]
+    return wgt * q + (1 - wgt) * p
+
+
+def _cut(poly, s0, s1):
+    """The part of a polyline between arc lengths s0 and s1 (interpolated ends)."""
+    s = _arclength(poly)
+    s0, s1 = max(0.0, s0), min(s[-1], s1)
+    if s1 <= s0:
+        m = 0.5 * (s0 + s1)
+        pt = np.array([np.interp(m, s, poly[:, 0]), np.interp(m, s, poly[:, 1])])
+        return np.vstack([pt, pt])
+    inner = poly[(s > s0) & (s < s1)]
+    a = [np.interp(s0, s, poly[:, 0]), np.interp(s0, s, poly[:, 1])]
+    b = [np.interp(s1, s, poly[:, 0]), np.interp(s1, s, poly[:, 1])]
+    return np.vstack([a, inner, b])
+
+
+def _resample(poly, spacing):
+    s = _arclength(poly)
+    n = max(1, int(math.ceil(s[-1] / spacing)))
+    t = np.linspace(0, s[-1], n + 1)
+    return np.stack([np.interp(t, s, poly[:, 0]), np.interp(t, s, poly[:, 1])], axis=1)
+
+
+def _normal(d):
+    return np.array([-d[1], d[0]])
+
+
+def _unit(d):
+    n = np.linalg.norm(d)
+    return d / n if n > 0 else np.zeros(2)
+
+
+def level_of_detail(graph: Graph, walk: Walk, level: int):
+    """Section 6.1: the walk at ``level`` as a list of steps.
+
+    Returns
+    -------
+    list of tuples
+        ``("edge", e, forward)`` for a drawn edge, ``("aux", [v_i, ..., v_j])`` for an
+        auxiliary connection through those vertices.
+    """
+    verts = walk.vertices(graph)
+    hidden = graph.aux[walk.edges] | (graph.levels[walk.edges] > level)
+    inc = [[] for _ in range(graph.n_vertices)]
+    for e, (a, b) in enumerate(zip(graph.u, graph.v)):
+        inc[a].append(e)
+        inc[b].append(e)
+    lengths = graph.lengths
+    steps = []
+    i = 0
+    m = len(walk.edges)
+    while i < m:
+        if not hidden[i]:
+            steps.append(("edge", int(walk.edges[i]), bool(walk.forward[i])))
+            i += 1
+            continue
+        j = i
+        while j < m and hidden[j]:
+            j += 1
+        run = verts[i:j + 1]
+        steps.append(("aux", _shortest_within(graph, inc, lengths, run)))
+        i = j
+    return steps
+
+
+def _shortest_within(graph, inc, lengths, run):
+    """Shortest path from run[0] to run[-1] in the subgraph induced by the run's vertices."""
+    a, b = int(run[0]), int(run[-1])
+    if a == b:
+        return [a]
+    allowed = set(int(v) for v in run)
+    dist = {a: 0.0}
+    prev = {}
+    heap = [(0.0, a)]
+    while heap:
+        d, v = heapq.heappop(heap)
+        if v == b:
+            break
+        if d > dist.get(v, np.inf):
+            continue
+        for e in inc[v]:
+            o = int(graph.v[e] if graph.u[e] == v else graph.u[e])
+            if o not in allowed:
+                continue
+            nd = d + lengths[e]
+            if nd < dist.get(o, np.inf):
+                dist[o] = nd
+                prev[o] = v
+                heapq.heappush(heap, (nd, o))
+    out = [b]
+    while out[-1] != a:
+        out.append(prev[out[-1]])
+    return out[::-1]
+
+
+def trim_distances(kinds_lengths, params: Params):
+    """Eqs. 4-5: (t at the start, t at the end) of every step.
+
+    Parameters
+    ----------
+    kinds_lengths : list of (is_aux, length)
+    """
+    def d_trim(k):
+        if k < 0 or k >= len(kinds_lengths):
+            return params.trim_end
+        aux, length = kinds_lengths[k]
+        return params.lam if aux else min(params.lam, params.gamma * length)
+
+    out = []
+    for k in range(len(kinds_lengths)):
+        t0 = min(d_trim(k - 1), d_trim(k))
+        t1 = min(d_trim(k), d_trim(k + 1))
+        out.append((t0, t1))
+    return out
+
+
+def draw_line(graph: Graph, walk: Walk, level: int, params: Params = Params(),
+              seed: int = 0) -> Line:
+    """The continuous line of ``walk`` at detail level ``level``.
+
+    Parameters
+    ----------
+    graph : Graph
+        The semi-Eulerized graph the walk runs on.
+    walk : Walk
+    level : int
+        1..n; n draws every contour edge.
+    params : Params
+    seed : int
+        Seeds the sideways shifts of duplicate edges.
+    """
+    rng = np.random.default_rng(seed)
+    steps = level_of_detail(graph, walk, level)
+    lengths = graph.lengths
+    o_end = end_directions(graph)
+    base = np.where(graph.dup_of >= 0, graph.dup_of, np.arange(graph.n_edges))
+
+    def course(e, fwd):
+        p = np.asarray(graph.polylines[e], float)
+        return p if fwd else p[::-1]
+
+    # trimming (eqs. 4-5) over the steps, auxiliary connections counting as auxiliary edges
+    kl = [(s[0] == "aux", 0.0 if s[0] == "aux" else lengths[s[1]]) for s in steps]
+    trims = trim_distances(kl, params)
+
+    # curls and cusps: an edge followed at once by its retrace (same base edge, back again)
+    pair_at = {}
+    for k in range(len(steps) - 1):
+        a, b = steps[k], steps[k + 1]
+        if a[0] == b[0] == "edge" and base[a[1]] == base[b[1]] and a[2] != b[2] \
+                and k - 1 not in pair_at and (k - 1) not in pair_at.values():
+            pair_at[k] = k + 1
+    seen = set()
+    runs = []          # (knots, start_tangent, end_tangent)
+    knots = []
+    features = []
+    retraced = 0.0
+    n_curls = n_cusps = 0
+
+    def direction_at(step, at_start):
+        """o of a step's edge at its start or end vertex, pointing away from that vertex."""
+        if step is None or step[0] != "edge":
+            return None
+        e, fwd = step[1], step[2]
+        end = 0 if (fwd == at_start) else 1
+        return o_end[e, end]
+
+    # the line begins and ends exactly on the walk's end vertices, at every level
+    knots.append(np.asarray(graph.points[walk.start], float))
+    k = 0
+    pending_start_tangent = None
+    while k < len(steps):
+        st = steps[k]
+        if st[0] == "aux":
+            # "a new curve from the last point of the previous edge to the first point of the
+            # next one" (6.3): through the run's vertices only where its course bends far
+            # from that direct curve, so hidden detail does not come back as wobbles
+            via = graph.points[st[1]]
+            if len(via) > 2:
+                via = approximate_polygon(via, params.aux_tolerance)
+            knots.extend(via[1:-1])
+            k += 1
+            continue
+        e, fwd = st[1], st[2]
+        t0, t1 = trims[k]
+        if k in pair_at:
+            # a curl or a cusp: e out to its tip and straight back
+            k2 = pair_at[k]
+            t_end = trims[k2][1]
+            p = _smooth(course(e, fwd), params.smooth_sigma)
+            out_leg = _cut(p, t0, polyline_length(p))
+            back_leg = _cut(p[::-1], 0.0, polyline_length(p) - t_end)
+            tip = p[-1]
+            fwd_dir = _unit(p[-1] - _cut(p, max(0.0, polyline_length(p) - 8.0), polyline_length(p))[0])
+            nrm = _normal(fwd_dir)
+            prev_o = direction_at(steps[k - 1], False) if k > 0 else None
+            next_o = direction_at(steps[k2 + 1], True) if k2 + 1 < len(steps) else None
+            if prev_o is not None and next_o is not None:
+                dot = abs(float(prev_o @ next_o))
+                ang = math.degrees(math.acos(min(1.0, dot)))
+            else:
+                ang = 90.0
+            side = prev_o if prev_o is not None else (next_o if next_o is not None else nrm)
+            if nrm @ side > 0:
+                nrm = -nrm          # loop away from the neighbouring edges
+            curl = ang > params.curl_angle
+            length = polyline_length(p)
+            width = min(params.curl_width * length, params.lam) if curl \
+                else min(0.5 * params.curl_width * length, params.lam)
+            if curl:
+                tan_in = tan_out = nrm
+                n_curls += 1
+            else:
+                r = math.radians(params.cusp_rotation)
+                tan_in = math.cos(r) * nrm + math.sin(r) * fwd_dir
+                tan_out = math.cos(r) * nrm - math.sin(r) * fwd_dir
+                n_cusps += 1
+            features.append(("curl" if curl else "cusp", float(tip[0]), float(tip[1])))
+            knots.extend(_resample(out_leg, KNOT_SPACING)[:-1])
+            knots.append(tip)
+            runs.append([np.array(knots), pending_start_tangent, tan_in])
+            pending_start_tangent = tan_out
+            # the way back, pushed to the loop's side, fading out towards the base
+            back = _resample(back_leg, KNOT_SPACING)
+            s = _arclength(back)
+            fade = np.sin(np.clip(s / max(s[-1], 1e-9), 0, 1) * math.pi) ** 0.7
+            fade[0] = 0.0
+            back = back + np.outer(fade * width, nrm)
+            knots = list(back)
+            seen.add(base[e])
+            retraced += lengths[e]
+            k = k2 + 1
+            continue
+        p = _smooth(course(e, fwd), params.smooth_sigma)
+        seg = _cut(p, t0, polyline_length(p) - t1)
+        if base[e] in seen:
+            # a duplicate: through its curvature-change points, each pushed sideways
+            ctrl = approximate_polygon(seg, params.duplicate_tolerance)
+            if len(ctrl) < 3 and polyline_length(seg) > 4 * KNOT_SPACING:
+                ctrl = _resample(seg, polyline_length(seg) / 3)
+            if len(ctrl) > 2:
+                tang = np.gradient(ctrl, axis=0)
+                nn = np.array([_normal(_unit(t)) for t in tang])
+                shift = rng.uniform(-params.duplicate_offset, params.duplicate_offset, len(ctrl))
+                shift[0] = shift[-1] = 0.0
+                ctrl = ctrl + nn * shift[:, None]
+            knots.extend(ctrl)
+            retraced += lengths[e]
+        else:
+            knots.extend(_resample(seg, KNOT_SPACING))
+        seen.add(base[e])
+        k += 1
+    knots.append(np.asarray(graph.points[walk.end], float))
+    runs.append([np.array(knots), pending_start_tangent, None])
+    # each run continues from where the previous one ended (a shared tip knot)
+    beziers = []
+    for i, (kn, t_start, t_end) in enumerate(runs):
+        if i > 0:
+            kn = np.vstack([runs[i - 1][0][-1:], kn])
+        bz = catmull_rom_bezier(kn, 0.5, t_start, t_end)
+        if len(bz):
+            beziers.append(bz)
+    if beziers:
+        bz = np.concatenate(beziers)
+    else:
+        # a single point of a line (nothing drawable): a zero-length segment at the start vertex
+        v = graph.points[walk.start] if graph.n_vertices else np.zeros(2)
+        bz = np.repeat(np.asarray(v, float)[None, None, :], 4, axis=1)
+    points = flatten(bz, 1.0)
+    stats = {
+        "line_length": polyline_length(points),
+        "retraced_length": float(retraced),
+        "curls": n_curls,
+        "cusps": n_cusps,
+        "drawn_edges": sum(1 for s in steps if s[0] == "edge"),
+        "auxiliary_runs": sum(1 for s in steps if s[0] == "aux"),
+    }
+    return Line(beziers=bz, points=points, level=level, features=tuple(features), stats=stats)

@@ -1,0 +1,166 @@
+"""The one parameter table of the pipeline.
+
+Every tunable value of every stage lives in :class:`Params`, under a readable name, with the
+paper's symbol (where the paper has one), its default and a one-line meaning. Lengths are in
+pixels of the *working image* (the photo scaled so its long side is ``--work-size``, 1024 by
+default), which is the scale the paper's defaults were chosen for.
+
+``Params().replace_from_strings({"alpha": "5"})`` is what ``--set alpha=5`` does.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+from .errors import UsageError
+
+
+def _p(default, symbol, meaning, stage, lo=None, hi=None, choices=None):
+    return field(default=default, metadata=dict(symbol=symbol, meaning=meaning, stage=stage,
+                                                lo=lo, hi=hi, choices=choices))
+
+
+@dataclass(frozen=True)
+class Params:
+    """All pipeline parameters, with the paper's defaults (section 7)."""
+
+    # -- edges: multi-level bilateral filtering (4.1) --
+    levels: int = _p(3, "n", "number of detail levels", "edges", 1, 8)
+    r_o: float = _p(1.0, "r_o", "domain sigma of the finest level F_n (px)", "edges", 0.3, 20)
+    r_dec: float = _p(3.0, "r_dec", "domain sigma added per coarser level (px)", "edges", 0, 20)
+    s_o: float = _p(10.0, "s_o", "range sigma of the finest level (CIELAB Delta E)", "edges", 0.5, 200)
+    s_dec: float = _p(10.0, "s_dec", "range sigma added per coarser level (Delta E)", "edges", 0, 200)
+    bilateral_iterations: int = _p(5, "", "bilateral passes per level", "edges", 1, 20)
+    bilateral_truncate: float = _p(2.0, "", "bilateral kernel radius in domain sigmas", "edges", 1, 4)
+    # -- edges: flow-based difference of Gaussians (Kang, Lee & Chui 2007/2009) --
+    etf_radius: int = _p(5, "mu", "edge tangent flow kernel radius (px)", "edges", 1, 15)
+    etf_iterations: int = _p(3, "", "edge tangent flow refinement iterations", "edges", 0, 10)
+    etf_eta: float = _p(1.0, "eta", "ETF magnitude weight steepness", "edges", 0, 10)
+    sigma_c: float = _p(2.0, "sigma_c", "DoG centre sigma across the flow (px); sigma_s = 1.6 sigma_c",
+                        "edges", 0.3, 5)
+    sigma_m: float = _p(3.0, "sigma_m", "Gaussian sigma of the integration along the flow (px)",
+                        "edges", 0.5, 10)
+    rho: float = _p(0.99, "rho", "DoG surround weight (noise sensitivity; called tau in CLD 2007)",
+                    "edges", 0.5, 1.0)
+    tau: float = _p(0.35, "tau", "edge threshold on 1 + tanh(H), H in CIELAB L* units", "edges",
+                    0.0, 1.0)
+    fdog_iterations: int = _p(3, "", "FDoG iterations per level (edges pasted back each time)",
+                              "edges", 1, 10)
+    min_segment_length: float = _p(12.0, "", "specks and spurs shorter than this are dropped (px)",
+                                   "edges", 0, 1000)
+    # -- classification (4.2) --
+    classify_share: float = _p(0.8, "", "share of a segment's pixels that must be black in M_i",
+                               "classification", 0.01, 1.0)
+    classify_tolerance: int = _p(1, "", "pixels of slack when testing a segment against M_i",
+                                 "classification", 0, 5)
+    # -- graph (4.3) --
+    merge_distance: float = _p(3.0, "", "endpoints closer than this become one vertex (px)",
+                               "graph", 0, 50)
+    corner_tolerance: float = _p(2.0, "", "polygon approximation tolerance for corners (px)",
+                                 "graph", 0.1, 20)
+    corner_angle: float = _p(60.0, "", "turns sharper than this split a segment (degrees)",
+                             "graph", 1, 180)
+    h: float = _p(25.0, "h", "subdivision length for V' (px)", "graph", 2, 1000)
+    alpha: float = _p(4.0, "alpha", "penalty on T(V') edges (eq. 2)", "graph", 1, 100)
+    beta: float = _p(20.0, "beta", "longest degree-one repair edge (px)", "graph", 0, 1000)
+    beta_angle: float = _p(30.0, "", "largest turn of a degree-one repair edge (degrees)",
+                           "graph", 0, 180)
+    # -- semi-Eulerization (5.1) and path (5.2) --
+    eulerize: str = _p("matching", "", "semi-Eulerization: matching (optimal T-join) or greedy "
+                       "(the paper's)", "path", choices=("matching", "greedy"))
+    kappa: float = _p(3.0, "kappa", "a direct edge replaces a path longer than kappa x its chord",
+                      "path", 1, 100)
+    epsilon: float = _p(100.0, "epsilon", "longest direct auxiliary edge (px)", "path", 0, 10000)
+    short_duplicate: float = _p(8.0, "", "duplicated edges shorter than this are dropped with "
+                                "their original when the graph stays connected (px)", "path",
+                                0, 1000)
+    matching_k: int = _p(10, "", "candidate partners per odd vertex in the sparse matching",
+                         "path", 1, 200)
+    fleury: str = _p("splice", "", "path search: splice (matched transitions, linear) or classic "
+                     "(the paper's Fleury with bridge tests)", "path",
+                     choices=("splice", "classic", "hierholzer"))
+    # -- line (6) --
+    gamma: float = _p(0.12, "gamma", "trimming share of an edge's length (eq. 4)", "line", 0, 0.5)
+    lam: float = _p(25.0, "lambda", "largest trimming distance (px, eq. 4)", "line", 0, 1000)
+    trim_end: float = _p(10.0, "", "d_trim at the two ends of the line (px)", "line", 0, 1000)
+    smooth_sigma: float = _p(1.5, "", "Gaussian smoothing of edge polylines (px)", "line", 0, 20)
+    duplicate_offset: float = _p(2.5, "", "largest sideways shift of a duplicate's control "
+                                 "points (px)", "line", 0, 100)
+    duplicate_tolerance: float = _p(2.0, "", "polygon tolerance for a duplicate's curvature-change "
+                                    "points (px)", "line", 0.1, 50)
+    aux_tolerance: float = _p(12.0, "", "an auxiliary connection bends through the vertices of its "
+                              "path only where they stray further than this (px)", "line", 0, 1e4)
+    curl_angle: float = _p(45.0, "", "curl when arccos|o_(i-1).o_(i+2)| exceeds this (degrees, "
+                           "eq. 6)", "line", 0, 90)
+    cusp_rotation: float = _p(60.0, "", "rotation of the tip tangents of a cusp (degrees)", "line",
+                              0, 89)
+    curl_width: float = _p(0.35, "", "width of a curl's loop as a share of its edge length",
+                           "line", 0.05, 2)
+
+    # ------------------------------------------------------------------
+    @classmethod
+    def table(cls):
+        """``(name, symbol, default, meaning, stage)`` for every parameter, in order."""
+        return [(f.name, f.metadata["symbol"], f.default, f.metadata["meaning"], f.metadata["stage"])
+                for f in dataclasses.fields(cls)]
+
+    def replace_from_strings(self, overrides: dict[str, str]) -> "Params":
+        """A copy with ``NAME=VALUE`` strings parsed and checked; bad ones raise UsageError."""
+        fields = {f.name: f for f in dataclasses.fields(self)}
+        # `lambda` is a Python keyword; accept the paper's spelling too
+        aliases = {"lambda": "lam"}
+        new = {}
+        for raw_name, text in overrides.items():
+            name = aliases.get(raw_name, raw_name)
+            if name not in fields:
+                raise UsageError(f"--set: unknown parameter '{raw_name}' (see docs/parameters.md)")
+            new[name] = _parse(fields[name], text)
+        return dataclasses.replace(self, **new)
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            _check(f, getattr(self, f.name))
+
+
+def _parse(f, text):
+    typ = type(f.default)
+    try:
+        value = typ(text) if typ is not int else int(text, 10)
+    except ValueError:
+        raise UsageError(f"--set {f.name}={text}: expected {typ.__name__}") from None
+    if typ is float and value != value:  # NaN
+        raise UsageError(f"--set {f.name}={text}: expected a number")
+    _check(f, value)
+    return value
+
+
+def _check(f, value):
+    m = f.metadata
+    if m["choices"] is not None and value not in m["choices"]:
+        raise UsageError(f"--set {f.name}={value}: choose one of {', '.join(m['choices'])}")
+    if m["lo"] is not None and not (m["lo"] <= value <= m["hi"]):
+        raise UsageError(f"--set {f.name}={value}: must lie in [{m['lo']}, {m['hi']}]")
+
+
+def parse_set_options(items) -> dict[str, str]:
+    """``["a=1", "b=2"]`` -> ``{"a": "1", "b": "2"}``; a missing ``=`` is a usage error."""
+    out = {}
+    for item in items or ():
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise UsageError(f"--set {item}: expected NAME=VALUE")
+        out[name.strip()] = value.strip()
+    return out
+
+
+def markdown_table() -> str:
+    """docs/parameters.md: every parameter with its symbol, default and meaning."""
+    lines = ["| stage | name | paper symbol | default | meaning |", "|---|---|---|---|---|"]
+    for name, symbol, default, meaning, stage in Params.table():
+        sym = f"${symbol}$" if symbol else ""
+        lines.append(f"| {stage} | `{name}` | {sym} | `{default}` | {meaning} |")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    print(markdown_table(), end="")

@@ -1,0 +1,246 @@
+"""Thinned edge maps into ordered pixel chains.
+
+The pixels of a one-pixel-wide skeleton are linked to their 8-neighbours, leaving out a
+diagonal link where the two pixels already touch through a common 4-neighbour (so a staircase
+is a chain, not a run of false junctions). Chains run between *nodes*, the pixels with other
+than two links (ends and junctions); what is left are closed loops. Every skeleton pixel lies
+on a chain, in order; a junction pixel ends each chain that meets it.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+_DY = np.array([-1, -1, -1, 0, 0, 1, 1, 1], dtype=np.int64)
+_DX = np.array([-1, 0, 1, -1, 1, -1, 0, 1], dtype=np.int64)
+
+
+@njit(cache=True, nogil=True)
+def _links(skel, dy, dx):
+    h, w = skel.shape
+    links = np.zeros((h, w), dtype=np.uint8)  # bit k: linked to neighbour k
+    for y in range(h):
+        for x in range(w):
+            if not skel[y, x]:
+                continue
+            m = 0
+            for k in range(8):
+                yy = y + dy[k]
+                xx = x + dx[k]
+                if yy < 0 or xx < 0 or yy >= h or xx >= w or not skel[yy, xx]:
+                    continue
+                if dy[k] != 0 and dx[k] != 0 and (skel[yy, x] or skel[y, xx]):
+                    continue  # the diagonal is already joined through a 4-neighbour
+                m |= 1 << k
+            links[y, x] = m
+    return links
+
+
+@njit(cache=True, nogil=True)
+def _popcount(m):
+    c = 0
+    while m:
+        c += m & 1
+        m >>= 1
+    return c
+
+
+@njit(cache=True, nogil=True)
+def _trace(skel, links, dy, dx):
+    h, w = skel.shape
+    n_pix = 0
+    for y in range(h):
+        for x in range(w):
+            if skel[y, x]:
+                n_pix += 1
+    cap = 3 * n_pix + 16
+    out_y = np.empty(cap, np.int64)
+    out_x = np.empty(cap, np.int64)
+    starts = np.empty(cap + 1, np.int64)
+    closed = np.zeros(cap, np.bool_)
+    visited = np.zeros((h, w), np.bool_)
+    deg = np.zeros((h, w), np.int64)
+    for y in range(h):
+        for x in range(w):
+            deg[y, x] = _popcount(links[y, x])
+    n_out = 0
+    n_chain = 0
+    # chains from every node
+    for y in range(h):
+        for x in range(w):
+            if not skel[y, x] or deg[y, x] == 2:
+                continue
+            if deg[y, x] == 0:
+                starts[n_chain] = n_out
+                out_y[n_out] = y
+                out_x[n_out] = x
+                n_out += 1
+                n_chain += 1
+                continue
+            for k in range(8):
+                if not (links[y, x] >> k) & 1:
+                    continue
+                cy = y + dy[k]
+                cx = x + dx[k]
+                if deg[cy, cx] != 2:
+                    # two adjacent nodes: one chain of two pixels, traced from the first
+                    if cy * w + cx < y * w + x:
+                        continue
+                elif visited[cy, cx]:
+                    continue
+                starts[n_chain] = n_out
+                out_y[n_out] = y
+                out_x[n_out] = x
+                n_out += 1
+                py, px = y, x
+                while True:
+                    out_y[n_out] = cy
+                    out_x[n_out] = cx
+                    n_out += 1
+                    if deg[cy, cx] != 2:
+                        break
+                    visited[cy, cx] = True
+                    ny, nx = -1, -1
+                    for j in range(8):
+                        if (links[cy, cx] >> j) & 1:
+                            qy = cy + dy[j]
+                            qx = cx + dx[j]
+                            if qy != py or qx != px:
+                                ny, nx = qy, qx
+                                break
+                    py, px = cy, cx
+                    cy, cx = ny, nx
+                n_chain += 1
+    # what is left are closed loops of two-link pixels
+    for y in range(h):
+        for x in range(w):
+            if not skel[y, x] or deg[y, x] != 2 or visited[y, x]:
+                continue
+            starts[n_chain] = n_out
+            closed[n_chain] = True
+            py, px = -1, -1
+            cy, cx = y, x
+            while True:
+                visited[cy, cx] = True
+                out_y[n_out] = cy
+                out_x[n_out] = cx
+                n_out += 1
+                ny, nx = -1, -1
+                for j in range(8):
+                    if (links[cy, cx] >> j) & 1:
+                        qy = cy + dy[j]
+                        qx = cx + dx[j]
+                        if (qy != py or qx != px) and not visited[qy, qx]:
+                            ny, nx = qy, qx
+                            break
+                if ny < 0:
+                    break
+                py, px = cy, cx
+                cy, cx = ny, nx
+            # close the loop on its first pixel
+            out_y[n_out] = y
+            out_x[n_out] = x
+            n_out += 1
+            n_chain += 1
+    starts[n_chain] = n_out
+    return out_y[:n_out], out_x[:n_out], starts[:n_chain + 1], closed[:n_chain]
+
+
+def trace_chains(skeleton):
+    """Ordered pixel chains of a one-pixel-wide skeleton.
+
+    Parameters
+    ----------
+    skeleton : ndarray of bool, shape (H, W)
+
+    Returns
+    -------
+    chains : list of ndarray of int, shape (k, 2)
+        (x, y) pixel coordinates in order. A closed loop repeats its first pixel at the end.
+    closed : ndarray of bool
+        Which chains are closed loops.
+    """
+    skel = np.ascontiguousarray(skeleton, dtype=np.bool_)
+    links = _links(skel, _DY, _DX)
+    ys, xs, starts, closed = _trace(skel, links, _DY, _DX)
+    xy = np.stack([xs, ys], axis=1)
+    chains = [xy[starts[i]:starts[i + 1]] for i in range(len(starts) - 1)]
+    return chains, closed
+
+
+def chain_length(xy) -> float:
+    """Arc length of a polyline."""
+    xy = np.asarray(xy, dtype=float)
+    if len(xy) < 2:
+        return 0.0
+    return float(np.sum(np.hypot(*np.diff(xy, axis=0).T)))
+
+
+def prune_and_join(chains, closed, min_length):
+    """Drop specks and spurs shorter than ``min_length`` and join chains that meet alone.
+
+    A chain is a spur or speck when it is short and has a free end (a pixel no other chain
+    shares); short chains between two junctions are kept, they connect. Where, after that, a
+    junction pixel ends exactly two chains, the two are joined into one.
+
+    Returns
+    -------
+    chains : list of ndarray, shape (k, 2)
+    closed : ndarray of bool
+    """
+    chains = [np.asarray(c) for c in chains]
+    closed = list(np.asarray(closed, dtype=bool))
+
+    def ends_count(cs, cl):
+        count = {}
+        for c, is_closed in zip(cs, cl):
+            if is_closed:
+                continue
+            for p in (tuple(c[0]), tuple(c[-1])):
+                count[p] = count.get(p, 0) + 1
+        return count
+
+    count = ends_count(chains, closed)
+    keep_c, keep_cl = [], []
+    for c, is_closed in zip(chains, closed):
+        length = chain_length(c)
+        if length < min_length:
+            if is_closed or len(c) < 2:
+                continue
+            if count[tuple(c[0])] == 1 or count[tuple(c[-1])] == 1:
+                continue
+        keep_c.append(c)
+        keep_cl.append(is_closed)
+    chains, closed = keep_c, keep_cl
+
+    # join pairs of chains meeting at a pixel that no other chain touches
+    count = ends_count(chains, closed)
+    at = {}
+    for i, (c, is_closed) in enumerate(zip(chains, closed)):
+        if not is_closed:
+            for p in {tuple(c[0]), tuple(c[-1])}:
+                at.setdefault(p, []).append(i)
+    alive = [True] * len(chains)
+    for p, ids in at.items():
+        ids = [i for i in ids if alive[i]]
+        if count.get(p) != 2 or len(ids) != 2:
+            continue
+        i, j = ids
+        a, b = chains[i], chains[j]
+        if i == j:
+            continue
+        if tuple(a[-1]) != p:
+            a = a[::-1]
+        if tuple(b[0]) != p:
+            b = b[::-1]
+        merged = np.vstack([a, b[1:]])
+        # the far ends' entries now point to the merged chain
+        chains[i] = merged
+        alive[j] = False
+        for q in (tuple(merged[0]), tuple(merged[-1])):
+            at[q] = [i if k == j else k for k in at.get(q, [])]
+        if tuple(merged[0]) == tuple(merged[-1]):
+            closed[i] = True
+    chains = [c for c, a in zip(chains, alive) if a]
+    closed = [c for c, a in zip(closed, alive) if a]
+    return chains, np.array(closed, dtype=bool)

@@ -1,0 +1,26 @@
+import numpy as np
+import pytest
+
+from dotpuzzle.load import photo_from_array
+
+
+def disk_image(size=128, radius=40.0, inside=0.2, outside=0.9):
+    yy, xx = np.mgrid[:size, :size]
+    d = np.hypot(xx - size / 2 + 0.5, yy - size / 2 + 0.5)
+    img = np.where(d <= radius, inside, outside).astype(np.float32)
+    return np.repeat(img[..., None], 3, axis=2), d
+
+
+@pytest.fixture
+def disk():
+    return disk_image()
+
+
+@pytest.fixture(scope="session")
+def shapes_photo():
+    """A strong rectangle and a faint circle on a plain background (working size 256)."""
+    img = np.full((256, 256), 0.85, np.float32)
+    img[40:120, 30:220] = 0.1                      # strong: a dark bar
+    yy, xx = np.mgrid[:256, :256]
+    img[np.hypot(xx - 128, yy - 190) < 40] = 0.65  # faint: a slightly darker disk
+    return photo_from_array(np.repeat(img[..., None], 3, axis=2), "shapes")

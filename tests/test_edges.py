@@ -1,0 +1,118 @@
+import numpy as np
+from skimage.morphology import thin
+
+from dotpuzzle.bilateral import bilateral_separable
+from dotpuzzle.classify import classify_by_maps, promote_long
+from dotpuzzle.edges import detect_edges, level_sigmas
+from dotpuzzle.fdog import edge_tangent_flow, fdog_edges
+from dotpuzzle.params import Params
+from dotpuzzle.trace import chain_length, prune_and_join, trace_chains
+
+
+def test_level_sigmas_follow_the_paper():
+    p = Params()
+    assert [level_sigmas(p, i) for i in (1, 2, 3)] == [(7, 30), (4, 20), (1, 10)]
+
+
+def test_bilateral_keeps_a_step_and_removes_noise():
+    rng = np.random.default_rng(0)
+    img = np.zeros((64, 96, 3), np.float32)
+    img[:, 48:] = 60.0
+    noisy = img + rng.normal(0, 3, img.shape).astype(np.float32)
+    out = bilateral_separable(noisy, 3.0, 15.0, iterations=5)
+    flat = (slice(None), slice(5, 40))
+    assert out[flat].std() < noisy[flat].std() / 4          # noise removed
+    step = out[:, 52:, 0].mean() - out[:, :44, 0].mean()
+    assert step > 0.97 * 60                                 # the step kept
+    # and sharp: within two pixels of the step the value is already 90% across
+    assert out[:, 50, 0].mean() > 0.9 * 60 and out[:, 46, 0].mean() < 0.1 * 60
+
+
+def test_fdog_finds_the_rim_of_a_disk(disk):
+    img, d = disk
+    light = img[..., 0] * 100
+    tx, ty = edge_tangent_flow(light)
+    edges, _ = fdog_edges(light, tx, ty)
+    assert edges.sum() > 2 * np.pi * 40                     # the whole rim, about
+    off = np.abs(d[edges] - 40)
+    assert np.percentile(off, 99) <= 1.5
+    # it goes all round: every 10-degree sector has edge pixels
+    yy, xx = np.nonzero(edges)
+    ang = np.degrees(np.arctan2(yy - 63.5, xx - 63.5)) % 360
+    assert len(np.unique((ang // 10).astype(int))) == 36
+
+
+def test_thinning_and_tracing_keep_every_pixel_in_order(disk):
+    img, _ = disk
+    light = img[..., 0] * 100
+    tx, ty = edge_tangent_flow(light)
+    edges, _ = fdog_edges(light, tx, ty)
+    skel = thin(edges)
+    # one pixel wide: no 2x2 block is full
+    s = skel.astype(int)
+    assert not np.any(s[:-1, :-1] + s[1:, :-1] + s[:-1, 1:] + s[1:, 1:] == 4)
+    chains, closed = trace_chains(skel)
+    covered = np.zeros_like(skel)
+    for c in chains:
+        covered[c[:, 1], c[:, 0]] = True
+        step = np.abs(np.diff(c, axis=0)).max(axis=1)
+        assert np.all(step == 1)                              # 8-neighbours, in order
+    assert np.array_equal(covered, skel)
+    assert closed.any()                                       # the rim is a closed loop
+
+
+def test_tracing_a_cross_gives_four_arms():
+    skel = np.zeros((21, 21), bool)
+    skel[10, 2:19] = True
+    skel[2:19, 10] = True
+    chains, closed = trace_chains(skel)
+    assert not closed.any()
+    assert sorted(len(c) for c in chains) == [9, 9, 9, 9]     # each arm ends at the centre
+    assert all((10, 10) in {tuple(c[0]), tuple(c[-1])} for c in chains)
+
+
+def test_spurs_are_pruned_and_arms_rejoined():
+    skel = np.zeros((30, 40), bool)
+    skel[15, 2:38] = True
+    skel[12:15, 20] = True                                    # a 3 px spur
+    chains, closed = trace_chains(skel)
+    assert len(chains) == 3
+    chains, closed = prune_and_join(chains, closed, min_length=5)
+    assert len(chains) == 1 and chain_length(chains[0]) == 35
+
+
+def test_classification_by_maps_and_tolerance():
+    seg = np.array([[x, 10] for x in range(5, 25)])
+    m1 = np.zeros((20, 30), bool)
+    m1[11, 5:25] = True                                       # one pixel off
+    m2 = np.ones((20, 30), bool)
+    assert classify_by_maps([seg], [m1, m2], 0.8, tolerance=1)[0] == 1
+    assert classify_by_maps([seg], [m1, m2], 0.8, tolerance=0)[0] == 2
+    m1[11, 5:11] = False                                      # 75% covered: not enough
+    assert classify_by_maps([seg], [m1, m2], 0.8, tolerance=1)[0] == 2
+
+
+def test_length_rule_moves_exactly_the_long_ones():
+    lengths = np.array([10, 10, 10, 10, 50, 12, 100, 11], float)
+    levels = np.array([3, 3, 3, 3, 3, 2, 2, 2])
+    out = promote_long(lengths, levels, 3)
+    l3 = lengths[levels == 3]
+    eta3 = l3.mean() + l3.std()
+    assert eta3 < 50 and np.all(out[[0, 1, 2, 3]] == 3) and out[4] == 2
+    l2 = np.array([50, 12, 100, 11])                          # L_2 after the promotion
+    eta2 = l2.mean() + l2.std()
+    assert 50 < eta2 < 100
+    assert out[6] == 1 and out[4] == 2 and out[5] == 2 and out[7] == 2
+
+
+def test_strong_contour_is_level_one_and_faint_one_finest(shapes_photo):
+    e = detect_edges(shapes_photo.image)
+    assert len(e.segments) > 0
+    n = e.n_levels
+    bar, disk = [], []
+    for s, lv in zip(e.segments, e.levels):
+        c = s.mean(axis=0)
+        (bar if c[1] < 150 else disk).append(lv)
+    assert bar and disk
+    assert set(bar) == {1}
+    assert 1 not in disk and n in disk

@@ -1,0 +1,34 @@
+import dataclasses
+
+import pytest
+
+from dotpuzzle.errors import UsageError
+from dotpuzzle.params import Params, parse_set_options
+
+
+def test_paper_defaults():
+    p = Params()
+    assert (p.levels, p.r_o, p.r_dec, p.s_o, p.s_dec) == (3, 1, 3, 10, 10)
+    assert (p.h, p.alpha, p.beta, p.gamma, p.epsilon, p.kappa, p.lam) == (25, 4, 20, 0.12, 100, 3, 25)
+
+
+def test_every_parameter_has_meaning_and_is_documented():
+    import pathlib
+    doc = pathlib.Path(__file__).parents[1] / "docs" / "parameters.md"
+    text = doc.read_text() if doc.exists() else ""
+    for name, symbol, default, meaning, stage in Params.table():
+        assert meaning and stage
+        assert f"`{name}`" in text, f"{name} missing from docs/parameters.md"
+
+
+def test_overrides_parse_and_check():
+    p = Params().replace_from_strings({"alpha": "5", "lambda": "30", "eulerize": "greedy"})
+    assert p.alpha == 5.0 and p.lam == 30.0 and p.eulerize == "greedy"
+    assert dataclasses.replace(p, alpha=4.0) != p
+    for bad in ({"nope": "1"}, {"alpha": "x"}, {"alpha": "0.5"}, {"levels": "2.5"},
+                {"eulerize": "best"}, {"gamma": "nan"}):
+        with pytest.raises(UsageError):
+            Params().replace_from_strings(bad)
+    with pytest.raises(UsageError):
+        parse_set_options(["alpha"])
+    assert parse_set_options(["a=1", " b = 2 "]) == {"a": "1", "b": "2"}
