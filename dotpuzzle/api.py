@@ -19,7 +19,7 @@ import numpy as np
 from .edges import Edges, detect_edges
 from .errors import InputError, UsageError
 from .graph import Graph, graph_from_edges
-from .line import Line, draw_line
+from .line import Line, draw_line, significant_edges
 from .load import Photo, load_photo
 from .params import Params
 from .path import Path, find_path
@@ -41,13 +41,20 @@ class Drawing:
     def levels(self) -> int:
         return self.params.levels
 
-    def line(self, level: int | None = None, seed: int = 0) -> Line:
-        """The continuous line at ``level`` (default: the finest, n)."""
+    def line(self, level: int | None = None, seed: int = 0, max_edges: int | None = None) -> Line:
+        """The continuous line at ``level`` (default: the finest, n).
+
+        ``max_edges`` keeps only that many of the most significant contour edges (the rest
+        become auxiliary connections): how a puzzle fits its line to its number of dots.
+        """
         level = self.levels if level is None else int(level)
         check_level(level, self.levels)
         t = Timings()
         with t("drawing"):
-            ln = draw_line(self.path.graph, self.path.walk, level, self.params, seed)
+            keep = None if max_edges is None else \
+                significant_edges(self.path.graph, level, max_edges)
+            ln = draw_line(self.path.graph, self.path.walk, level, self.params, seed, keep,
+                           exact_ends=max_edges is None)
         self.timings["drawing"] = self.timings.get("drawing", 0.0) + t["drawing"]
         return ln
 

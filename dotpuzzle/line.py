@@ -108,8 +108,24 @@ def _unit(d):
     return d / n if n > 0 else np.zeros(2)
 
 
-def level_of_detail(graph: Graph, walk: Walk, level: int):
+def significant_edges(graph: Graph, level: int, count: int) -> np.ndarray:
+    """A mask of the ``count`` most significant contour edges at ``level`` (for puzzles).
+
+    Significance is length over level: long edges of coarse levels first. Duplicates follow
+    nothing: they are left out, so a puzzle's line retraces nothing it need not.
+    """
+    cand = np.flatnonzero(~graph.aux & (graph.levels <= level) & (graph.dup_of < 0))
+    score = graph.lengths[cand] / graph.levels[cand]
+    keep = np.zeros(graph.n_edges, bool)
+    keep[cand[np.argsort(-score, kind="stable")[:max(0, count)]]] = True
+    return keep
+
+
+def level_of_detail(graph: Graph, walk: Walk, level: int, keep=None):
     """Section 6.1: the walk at ``level`` as a list of steps.
+
+    ``keep``, a mask over the edges, hides further edges beyond the level rule (the puzzle's
+    simplification to its dot budget); hidden edges are treated like those above ``level``.
 
     Returns
     -------
@@ -119,6 +135,8 @@ def level_of_detail(graph: Graph, walk: Walk, level: int):
     """
     verts = walk.vertices(graph)
     hidden = graph.aux[walk.edges] | (graph.levels[walk.edges] > level)
+    if keep is not None:
+        hidden |= ~np.asarray(keep, bool)[walk.edges]
     inc = [[] for _ in range(graph.n_vertices)]
     for e, (a, b) in enumerate(zip(graph.u, graph.v)):
         inc[a].append(e)
@@ -193,7 +211,7 @@ def trim_distances(kinds_lengths, params: Params):
 
 
 def draw_line(graph: Graph, walk: Walk, level: int, params: Params = Params(),
-              seed: int = 0) -> Line:
+              seed: int = 0, keep=None, exact_ends: bool = True) -> Line:
     """The continuous line of ``walk`` at detail level ``level``.
 
     Parameters
@@ -206,9 +224,19 @@ def draw_line(graph: Graph, walk: Walk, level: int, params: Params = Params(),
     params : Params
     seed : int
         Seeds the sideways shifts of duplicate edges.
+    keep : ndarray of bool, optional
+        Only these edges may be drawn (see :func:`significant_edges`).
+    exact_ends : bool
+        Begin and end exactly on the walk's end vertices (the default, so that every level
+        shares its endpoints); otherwise auxiliary runs at either end are left out.
     """
     rng = np.random.default_rng(seed)
-    steps = level_of_detail(graph, walk, level)
+    steps = level_of_detail(graph, walk, level, keep)
+    if not exact_ends:
+        while steps and steps[0][0] == "aux":
+            steps.pop(0)
+        while steps and steps[-1][0] == "aux":
+            steps.pop()
     lengths = graph.lengths
     o_end = end_directions(graph)
     base = np.where(graph.dup_of >= 0, graph.dup_of, np.arange(graph.n_edges))
@@ -244,7 +272,8 @@ def draw_line(graph: Graph, walk: Walk, level: int, params: Params = Params(),
         return o_end[e, end]
 
     # the line begins and ends exactly on the walk's end vertices, at every level
-    knots.append(np.asarray(graph.points[walk.start], float))
+    if exact_ends or not steps:
+        knots.append(np.asarray(graph.points[walk.start], float))
     k = 0
     pending_start_tangent = None
     while k < len(steps):
@@ -328,7 +357,8 @@ def draw_line(graph: Graph, walk: Walk, level: int, params: Params = Params(),
             knots.extend(_resample(seg, KNOT_SPACING))
         seen.add(base[e])
         k += 1
-    knots.append(np.asarray(graph.points[walk.end], float))
+    if exact_ends or not steps:
+        knots.append(np.asarray(graph.points[walk.end], float))
     runs.append([np.array(knots), pending_start_tangent, None])
     # each run continues from where the previous one ended (a shared tip knot)
     beziers = []

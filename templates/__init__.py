@@ -1,0 +1,1 @@
+"""Page templates (TOML), installed with the package."""

@@ -1,0 +1,270 @@
+"""Stage 6, puzzle: the continuous line into numbered dots on a page (paper 7.2, and beyond).
+
+The line is scaled to fill the page's picture area, dots are placed along it (:mod:`.dots`),
+their numbers placed around them (:mod:`.labels`); a dot whose number finds no free place is
+dropped and the numbers placed again. Everything is in page millimetres from the top-left.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from reportlab.pdfbase.pdfmetrics import stringWidth
+
+from .curves import flatten
+from .dots import fidelity, place_dots, resample
+from .errors import UsageError
+from .fonts import BOLD, REGULAR, register_fonts
+from .labels import place_labels
+from .line import Line
+from .template import DIFFICULTY_DOTS, PAGES_MM, Template
+from .timing import Timings
+
+PT_MM = 25.4 / 72.0
+DIGIT_HEIGHT = 0.73      # height of Vera's digits, in ems
+MAX_DOTS = 2000
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where things go on a page (mm from the top-left)."""
+
+    size_mm: tuple
+    margins_mm: tuple          # left, top, right, bottom
+    title_baseline: float
+    instructions_baseline: float
+    name_date_baseline: float | None
+    picture: tuple             # x0, y0, x1, y1: the numbers stay inside it
+    footer_baseline: float | None
+
+
+@dataclass(frozen=True)
+class Puzzle:
+    """A connect-the-dots puzzle ready to print."""
+
+    title: str
+    template: Template
+    layout: Layout
+    line_mm: np.ndarray        # (m, 4, 2) Bezier segments of the line on the page
+    path_mm: np.ndarray        # (k, 2) the line, densely sampled
+    dots: np.ndarray           # (K, 2)
+    labels: np.ndarray         # (K, 4) boxes [x0, y0, x1, y1]
+    colors: tuple              # per dot, "#rrggbb"
+    dot_radius_mm: float
+    label_font_pt: float
+    level: int
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def n_dots(self) -> int:
+        return len(self.dots)
+
+
+def page_layout(template: Template, page: str | None = None, gutter_left: float = 0.0,
+                gutter_right: float = 0.0) -> Layout:
+    """The page's regions; ``gutter_*`` widen the margins for binding (books)."""
+    w, h = PAGES_MM[page or template.page]
+    m = template.margin_mm
+    left, right = m + gutter_left, m + gutter_right
+    y = m
+    title_h = template.title_font_pt * PT_MM
+    if template.title_band:
+        y += 2.0
+    title_baseline = y + 0.8 * title_h
+    y += title_h + (4.0 if template.title_band else 2.0)
+    text_h = template.text_font_pt * PT_MM
+    instr_baseline = y + 0.8 * text_h
+    y += 1.3 * text_h
+    nd = None
+    if template.name_date:
+        y += 1.2 * text_h
+        nd = y + 0.8 * text_h
+        y += 1.3 * text_h
+    y += 3.0
+    bottom = h - m
+    footer = None
+    if template.page_numbers:
+        footer = bottom - 0.2 * text_h
+        bottom -= 1.6 * text_h
+    return Layout(size_mm=(w, h), margins_mm=(left, m, right, m), title_baseline=title_baseline,
+                  instructions_baseline=instr_baseline, name_date_baseline=nd,
+                  picture=(left, y, w - right, bottom - 1.0), footer_baseline=footer)
+
+
+def dot_count(difficulty=None, dots=None, template: Template | None = None) -> int:
+    """K from ``--dots``, else ``--difficulty``, else the template's difficulty."""
+    if dots is not None:
+        if not 10 <= dots <= MAX_DOTS:
+            raise UsageError(f"--dots {dots}: must lie in 10..{MAX_DOTS}")
+        return int(dots)
+    diff = difficulty or (template.difficulty if template else "medium")
+    if diff not in DIFFICULTY_DOTS:
+        raise UsageError(f"--difficulty {diff}: choose easy, medium, hard or expert")
+    return DIFFICULTY_DOTS[diff][2]
+
+
+def fit_line(line: Line, to_source, picture, inset):
+    """The map working px -> page mm that makes the line fill ``picture`` less ``inset``.
+
+    Returns
+    -------
+    to_page : callable
+        (..., 2) working pixels -> (..., 2) page millimetres.
+    scale : float
+        Millimetres per photo pixel.
+    """
+    pts = to_source(line.points)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    x0, y0, x1, y1 = picture
+    aw, ah = (x1 - x0) - 2 * inset, (y1 - y0) - 2 * inset
+    span = np.maximum(hi - lo, 1e-9)
+    s = min(aw / span[0], ah / span[1])
+    off = np.array([x0 + inset + (aw - s * span[0]) / 2, y0 + inset + (ah - s * span[1]) / 2])
+
+    def to_page(xy):
+        xy = np.asarray(xy, float)
+        return ((to_source(xy.reshape(-1, 2)) - lo) * s + off).reshape(xy.shape)
+    return to_page, float(s)
+
+
+def make_puzzle(line: Line, to_source, template: Template, k: int, title: str = "",
+                page: str | None = None, seed: int = 0, gutters=(0.0, 0.0),
+                timings: Timings | None = None) -> Puzzle:
+    """Dots and numbers for ``line`` on a page.
+
+    Parameters
+    ----------
+    line : Line
+        The continuous line (working pixels).
+    to_source : callable
+        Working pixels -> photo pixels (``Drawing.to_source``).
+    template : Template
+    k : int
+        Target number of dots.
+    title : str
+    page : {'a4', 'letter'}, optional
+        Overrides the template's page.
+    seed : int
+        Seeds the label annealing.
+    gutters : (left, right)
+        Extra inner margin for a bound book's page.
+    """
+    t = timings if timings is not None else Timings()
+    register_fonts()
+    lay = page_layout(template, page, *gutters)
+    r = template.dot_radius_mm
+    fpt = template.label_font_pt
+    label_h = DIGIT_HEIGHT * fpt * PT_MM
+    inset = label_h + r + 1.0
+    to_page, scale = fit_line(line, to_source, lay.picture, inset)
+    line_mm = to_page(line.beziers)
+    path = flatten(line_mm, 0.25)
+    min_gap = max(2 * r + 0.5, 0.6 * label_h)
+    clear = r + 0.3
+    marker = 1.9 * r
+    with t("dots"):
+        feats_mm = to_page(np.array([[fx, fy] for _, fx, fy in line.features]).reshape(-1, 2))
+        q, idx = place_dots(path, k, min_gap, clear, features=feats_mm, step=0.25,
+                            end_gap=marker + r + 0.3)
+    with t("labels"):
+        for _round in range(4):
+            xy = q[idx]
+            sizes = np.array([[stringWidth(str(n), BOLD if n in (1, len(idx)) else REGULAR, fpt)
+                               * PT_MM, label_h] for n in range(1, len(idx) + 1)])
+            markers = {0: marker, len(idx) - 1: marker}
+            boxes, placed = place_labels(xy, sizes, r, lay.picture, q, 0.25, markers, seed)
+            bad = np.flatnonzero(~placed)
+            bad = bad[(bad != 0) & (bad != len(idx) - 1)]
+            if len(bad) == 0 or len(idx) - len(bad) < 10:
+                break
+            idx = drop_dots(q, idx, bad, clear)  # numbers with no room: drop their dots
+    dev = fidelity(q, idx)
+    colors = tuple(_color(n, len(idx), template) for n in range(1, len(idx) + 1))
+    stats = {
+        "dots": int(len(idx)),
+        "dots_asked": int(k),
+        "labels_unplaced": int((~placed).sum()),
+        "fidelity_p95_mm": round(float(np.percentile(dev, 95)), 3),
+        "fidelity_max_mm": round(float(dev.max()), 3),
+        "scale_mm_per_px": round(float(scale), 5),
+    }
+    return Puzzle(title=title, template=template, layout=lay, line_mm=line_mm, path_mm=path,
+                  dots=q[idx], labels=boxes, colors=colors, dot_radius_mm=r, label_font_pt=fpt,
+                  level=line.level, stats=stats)
+
+
+def ambiguous_pairs(xy, clear):
+    """(segment i, dot j) pairs where dot j touches the segment from dot i to dot i + 1."""
+    out = []
+    for i in range(len(xy) - 1):
+        a, b = xy[i], xy[i + 1]
+        ab = b - a
+        L2 = max(float(ab @ ab), 1e-12)
+        tt = np.clip(((xy - a) @ ab) / L2, 0, 1)
+        dist = np.hypot(*(a + tt[:, None] * ab - xy).T)
+        dist[[i, i + 1]] = np.inf
+        out += [(i, int(j)) for j in np.flatnonzero(dist < clear)]
+    return out
+
+
+def drop_dots(q, idx, bad, clear, rounds=20):
+    """``idx`` without the dots ``bad``; a dot the new, longer segments then touch goes too,
+    so the order stays unambiguous (the first and last dots always stay)."""
+    idx = np.delete(idx, bad)
+    for _ in range(rounds):
+        hits = ambiguous_pairs(q[idx], clear)
+        drop = sorted({j for _, j in hits if 0 < j < len(idx) - 1})
+        if not drop:
+            break
+        idx = np.delete(idx, drop)
+    return idx
+
+
+def _color(n, k, template: Template):
+    if k < 100:
+        return template.hundreds_colors[0]
+    cols = template.hundreds_colors
+    return cols[min(n // 100, len(cols) - 1)]
+
+
+def check_puzzle(p: Puzzle) -> dict:
+    """The contract's invariants, counted: overlaps, spacing, ambiguity, margins, on-line."""
+    xy, boxes, r = p.dots, p.labels, p.dot_radius_mm
+    k = len(xy)
+    lab_lab = 0
+    for a in range(k):
+        b = boxes[a + 1:]
+        lab_lab += int(np.sum((boxes[a, 0] < b[:, 2]) & (b[:, 0] < boxes[a, 2])
+                              & (boxes[a, 1] < b[:, 3]) & (b[:, 1] < boxes[a, 3])))
+    cx = np.clip(xy[None, :, 0], boxes[:, None, 0], boxes[:, None, 2])
+    cy = np.clip(xy[None, :, 1], boxes[:, None, 1], boxes[:, None, 3])
+    lab_dot = int(np.sum((cx - xy[None, :, 0]) ** 2 + (cy - xy[None, :, 1]) ** 2 < (r + 0.2) ** 2))
+    d = np.hypot(*(xy[:, None, :] - xy[None, :, :]).transpose(2, 0, 1))
+    np.fill_diagonal(d, np.inf)
+    amb = 0
+    for i in range(k - 1):
+        a, b = xy[i], xy[i + 1]
+        ab = b - a
+        L2 = max(float(ab @ ab), 1e-12)
+        tt = np.clip(((xy - a) @ ab) / L2, 0, 1)
+        dist = np.hypot(*(a + tt[:, None] * ab - xy).T)
+        dist[[i, i + 1]] = np.inf
+        amb += int(np.sum(dist < r))
+    (w, h), (ml, mt, mr, mb) = p.layout.size_mm, p.layout.margins_mm
+    outside = int(np.sum((boxes[:, 0] < ml) | (boxes[:, 1] < mt) | (boxes[:, 2] > w - mr)
+                         | (boxes[:, 3] > h - mb)))
+    from scipy.spatial import cKDTree
+    dense, _ = resample(p.path_mm, 0.1)
+    tree = cKDTree(dense)
+    on_line = 0
+    for b in boxes:
+        c = [(b[0] + b[2]) / 2, (b[1] + b[3]) / 2]
+        near = tree.query_ball_point(c, math.hypot(b[2] - b[0], b[3] - b[1]) / 2 + 0.01)
+        pts = dense[near]
+        if len(pts) and np.any((pts[:, 0] >= b[0]) & (pts[:, 0] <= b[2])
+                               & (pts[:, 1] >= b[1]) & (pts[:, 1] <= b[3])):
+            on_line += 1
+    return {"label_label_overlaps": lab_lab, "label_dot_overlaps": lab_dot,
+            "min_dot_gap_mm": float(d.min()) if k > 1 else math.inf, "ambiguous": amb,
+            "labels_outside": outside, "labels_clear_of_line": 1 - on_line / max(k, 1)}
