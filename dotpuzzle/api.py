@@ -132,3 +132,124 @@ def trace(photo, params: Params = Params(), start=None, end=None, work_size: int
     path = find_path(graph, params, start, end, t)
     return Drawing(photo=photo, params=params, edges=edges, contour_graph=graph, path=path,
                    timings=dict(t))
+
+
+def puzzle_edges(k: int) -> int:
+    """Contour edges a puzzle of K dots can show: each needs about three dots of its own."""
+    return max(3, k // 3)
+
+
+def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = None,
+                difficulty: str | None = None, template=None, title: str | None = None,
+                page: str | None = None, seed: int = 0, gutters=(0.0, 0.0)):
+    """The connect-the-dots puzzle of a drawing.
+
+    Parameters
+    ----------
+    drawing : Drawing
+    level : int, optional
+        Detail level; default the template's, else 2.
+    dots, difficulty : optional
+        The number of dots, or easy / medium / hard / expert; default the template's.
+    template : Template or str, optional
+        A :class:`~dotpuzzle.template.Template`, a built-in name or a TOML file.
+    title : str, optional
+        Default: from the photo's file name.
+    page : {'a4', 'letter'}, optional
+    seed : int
+
+    Returns
+    -------
+    Puzzle
+    """
+    from .puzzle import dot_count, layout_puzzle
+    from .template import Template, load_template
+
+    tpl = template if isinstance(template, Template) else load_template(template)
+    if level is None:
+        level = min(tpl.level or 2, drawing.levels)
+    check_level(level, drawing.levels)
+    k = dot_count(difficulty, dots, tpl)
+    if title is None:
+        title = default_title(drawing.photo.path)
+    t = Timings()
+    line = drawing.line(level, seed, max_edges=puzzle_edges(k))
+    pz = layout_puzzle(line, drawing.to_source, tpl, k, title, page, seed, gutters, t)
+    drawing.timings.update({key: drawing.timings.get(key, 0.0) + v for key, v in t.items()})
+    return pz
+
+
+def default_title(path) -> str:
+    """A title from a file name: ``my_cat-2.jpg`` -> ``My Cat 2``."""
+    from pathlib import Path as _P
+    stem = _P(str(path)).stem.replace("_", " ").replace("-", " ").strip()
+    if stem.startswith("<") or not stem:
+        return "Connect the dots"
+    return " ".join(w[:1].upper() + w[1:] for w in stem.split())
+
+
+def _pts(a, nd):
+    return [[round(float(x), nd), round(float(y), nd)] for x, y in a]
+
+
+def _timings_json(timings):
+    tm = {k: round(v, 4) for k, v in timings.items()}
+    tm["total"] = round(sum(timings.values()), 4)
+    return tm
+
+
+def edges_json(photo: Photo, edges: Edges, timings) -> dict:
+    """The contract's ``--json`` object of ``dotpuzzle edges``."""
+    n = edges.n_levels
+    stats = {"detected_edges": len(edges.segments), "odd_vertices": 0, "graph_edges": 0,
+             "duplicate_edges": 0, "auxiliary_edges": 0, "path_length": 0.0,
+             "retraced_length": 0.0,
+             "per_level": {str(i): int((edges.levels == i).sum()) for i in range(1, n + 1)}}
+    return {"version": 1,
+            "source": {"path": photo.path, "width": photo.width, "height": photo.height},
+            "levels": n, "level": n, "timings": _timings_json(timings), "stats": stats,
+            "segments": [{"level": int(lv), "points": _pts(photo.to_source(s), 2)}
+                         for s, lv in zip(edges.segments, edges.levels)]}
+
+
+def result_json(drawing: Drawing, line: Line | None = None, puzzle=None, timings=None) -> dict:
+    """The contract's ``--json`` object for a drawing (``draw``) or a puzzle (``make``)."""
+    from .puzzle import check_puzzle
+    ph = drawing.photo
+    tm = _timings_json(drawing.timings if timings is None else timings)
+    level = puzzle.level if puzzle is not None else (line.level if line is not None else None)
+    out = {"version": 1, "source": {"path": ph.path, "width": ph.width, "height": ph.height},
+           "levels": drawing.levels, "level": level, "timings": tm,
+           "stats": drawing.stats(line if puzzle is None else None)}
+    if puzzle is None:
+        out["segments"] = [{"level": int(lv), "points": _pts(ph.to_source(s), 2)}
+                           for s, lv in zip(drawing.edges.segments, drawing.edges.levels)]
+        if line is not None:
+            pts = ph.to_source(line.points)
+            out["path"] = _pts(pts, 2)
+            out["start"], out["end"] = _pts(pts[:1], 2)[0], _pts(pts[-1:], 2)[0]
+        return out
+    out["stats"].update(puzzle.stats)
+    out["stats"].update({k: (round(v, 4) if isinstance(v, float) else v)
+                         for k, v in check_puzzle(puzzle).items()})
+    lay = puzzle.layout
+    out["title"] = puzzle.title
+    out["page"] = {"size_mm": [round(v, 3) for v in lay.size_mm],
+                   "margin_mm": round(min(lay.margins_mm), 3),
+                   "margins_mm": [round(v, 3) for v in lay.margins_mm],
+                   "template": puzzle.template.name}
+    out["dot_radius_mm"] = puzzle.dot_radius_mm
+    out["label_font_pt"] = puzzle.label_font_pt
+    out["path"] = _pts(puzzle.path_mm, 3)
+    out["start"], out["end"] = _pts(puzzle.path_mm[:1], 3)[0], _pts(puzzle.path_mm[-1:], 3)[0]
+    out["dots"] = [{"n": n, "x": round(float(x), 3), "y": round(float(y), 3),
+                    "label": [round(float(v), 3) for v in box]}
+                   for n, ((x, y), box) in enumerate(zip(puzzle.dots, puzzle.labels), start=1)]
+    return out
+
+
+def save_json(obj: dict, path):
+    """Write a :func:`result_json` object (atomically)."""
+    import json
+    from .output import write_text
+    write_text(path, json.dumps(obj, ensure_ascii=False, separators=(",", ":")) + "\n")

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
-from .trace import chain_length
+from .chains import chain_length
 
 
 def classify_by_maps(segments, maps, share=0.8, tolerance=1):

@@ -162,30 +162,8 @@ def _check_debug_dir(d):
         raise UsageError(f"--debug-dir {d}: its parent folder does not exist")
 
 
-def _write_json(path, obj):
-    from .output import write_text
-    write_text(path, json.dumps(obj, ensure_ascii=False, separators=(",", ":")) + "\n")
-
-
-def _round_pts(a, nd=2):
-    return [[round(float(x), nd), round(float(y), nd)] for x, y in a]
-
-
-def _common_json(photo, levels, level, timings):
-    t = {k: round(v, 4) for k, v in timings.items()}
-    t["total"] = round(sum(v for k, v in timings.items()), 4)
-    return {"version": 1,
-            "source": {"path": photo.path, "width": photo.width, "height": photo.height},
-            "levels": levels, "level": level, "timings": t}
-
-
-def _segments_json(photo, edges):
-    return [{"level": int(lv), "points": _round_pts(photo.to_source(s))}
-            for s, lv in zip(edges.segments, edges.levels)]
-
-
 def cmd_edges(args):
-    from . import debug
+    from . import api, debug
     from .edges import detect_edges
     from .load import load_photo
     from .output import write_bytes
@@ -210,14 +188,7 @@ def cmd_edges(args):
     if args.debug_dir:
         debug.edges_pictures(args.debug_dir, photo, edges, t)
     if args.json:
-        out = _common_json(photo, params.levels, params.levels, t)
-        out["stats"] = {"detected_edges": len(edges.segments), "odd_vertices": 0,
-                        "graph_edges": 0, "duplicate_edges": 0, "auxiliary_edges": 0,
-                        "path_length": 0.0, "retraced_length": 0.0,
-                        "per_level": {str(i): int((edges.levels == i).sum())
-                                      for i in range(1, params.levels + 1)}}
-        out["segments"] = _segments_json(photo, edges)
-        _write_json(args.json, out)
+        api.save_json(api.edges_json(photo, edges, t), args.json)
     return 0
 
 
@@ -261,17 +232,10 @@ def cmd_draw(args):
         debug.edges_pictures(args.debug_dir, ph, drawing.edges, timings)
         debug.graph_pictures(args.debug_dir, drawing, lines[-1])
     if args.json:
-        line = lines[-1]
-        out = _common_json(ph, drawing.levels, levels[-1], timings)
+        out = api.result_json(drawing, lines[-1], timings=timings)
         if level == "all":
             out["levels_drawn"] = levels
-        out["stats"] = drawing.stats(line)
-        out["segments"] = _segments_json(ph, drawing.edges)
-        pts = drawing.to_source(line.points)
-        out["path"] = _round_pts(pts)
-        out["start"] = _round_pts(pts[:1])[0]
-        out["end"] = _round_pts(pts[-1:])[0]
-        _write_json(args.json, out)
+        api.save_json(out, args.json)
     return 0
 
 

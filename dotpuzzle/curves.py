@@ -93,14 +93,14 @@ def bezier_point(seg, s):
 def flatten(beziers, step=1.0):
     """A polyline through cubic Bezier segments, consecutive points at most ``step`` apart.
 
-    The number of samples per segment comes from the control polygon's length, an upper bound
-    of the curve's, so no step exceeds ``step``.
+    A cubic's speed never exceeds 3 times its longest control leg (the hodograph's convex
+    hull), so that many samples per unit of parameter keep every step within ``step``.
     """
     bz = np.asarray(beziers, float)
     if len(bz) == 0:
         return np.zeros((0, 2))
-    poly = np.linalg.norm(np.diff(bz, axis=1), axis=2).sum(axis=1)
-    counts = np.maximum(1, np.ceil(poly / step).astype(int))
+    speed = 3 * np.linalg.norm(np.diff(bz, axis=1), axis=2).max(axis=1)
+    counts = np.maximum(1, np.ceil(speed / step).astype(int))
     out = [bz[0, :1, :]]
     for seg, k in zip(bz, counts):
         s = np.arange(1, k + 1) / k

@@ -21,7 +21,7 @@ from .classify import classify
 from .fdog import edge_tangent_flow, fdog_edges
 from .params import Params
 from .timing import Timings
-from .trace import chain_length, prune_and_join, trace_chains
+from .chains import chain_length, prune_and_join, trace_chains
 
 LAB_SCALE = 2.55
 

@@ -148,22 +148,36 @@ def _splice(graph: Graph, start: int, end: int, o):
 
     w = lambda a, b: float(o[a] @ o[b])  # noqa: E731
     for v, ends in enumerate(inc):
-        trans = [(a, partner[a]) for a in ends if partner[a] > a]
-        if len(trans) < 2:
+        # the pairs at v, and an open end there (where the path starts or stops) as (x, -1)
+        items = [(a, int(partner[a])) for a in ends if partner[a] > a]
+        if v in open_end:
+            items.insert(0, (open_end[v], -1))
+        if len(items) < 2:
             continue
-        x1, y1 = trans[0]
-        for x2, y2 in trans[1:]:
+        x1, y1 = items[0]
+        for x2, y2 in items[1:]:
             g1, g2 = find(trail[x1 // 2]), find(trail[x2 // 2])
             if g1 == g2:
                 continue
-            if w(x1, x2) + w(y1, y2) <= w(x1, y2) + w(y1, x2):
-                pairs = ((x1, x2), (y1, y2))
+            if y1 < 0:
+                # the open trail's end takes in the other trail: x1 pairs with one of its
+                # ends, the other end becomes the open one
+                if w(x1, x2) <= w(x1, y2):
+                    partner[x1], partner[x2], partner[y2] = x2, x1, -1
+                    x1, y1 = y2, -1
+                else:
+                    partner[x1], partner[y2], partner[x2] = y2, x1, -1
+                    x1, y1 = x2, -1
+                open_end[v] = x1
             else:
-                pairs = ((x1, y2), (y1, x2))
-            for a, b in pairs:
-                partner[a], partner[b] = b, a
+                if w(x1, x2) + w(y1, y2) <= w(x1, y2) + w(y1, x2):
+                    pairs = ((x1, x2), (y1, y2))
+                else:
+                    pairs = ((x1, y2), (y1, x2))
+                for a, b in pairs:
+                    partner[a], partner[b] = b, a
+                x1, y1 = pairs[0]
             parent[max(g1, g2)] = min(g1, g2)
-            x1, y1 = pairs[0]
     # walk the single trail
     if start != end:
         first = open_end.get(start)

@@ -128,7 +128,7 @@ def fit_line(line: Line, to_source, picture, inset):
     return to_page, float(s)
 
 
-def make_puzzle(line: Line, to_source, template: Template, k: int, title: str = "",
+def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str = "",
                 page: str | None = None, seed: int = 0, gutters=(0.0, 0.0),
                 timings: Timings | None = None) -> Puzzle:
     """Dots and numbers for ``line`` on a page.

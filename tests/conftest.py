@@ -24,3 +24,14 @@ def shapes_photo():
     yy, xx = np.mgrid[:256, :256]
     img[np.hypot(xx - 128, yy - 190) < 40] = 0.65  # faint: a slightly darker disk
     return photo_from_array(np.repeat(img[..., None], 3, axis=2), "shapes")
+
+
+SAMPLES = __import__("pathlib").Path(__file__).resolve().parents[1] / "samples"
+
+
+@pytest.fixture(scope="session")
+def chelsea_drawing():
+    """One real photo through edges, graph and path (at a small working size, for speed)."""
+    import dotpuzzle as dp
+    photo = dp.load_photo(SAMPLES / "chelsea.jpg", work_size=640)
+    return dp.trace(photo)

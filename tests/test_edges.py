@@ -6,7 +6,7 @@ from dotpuzzle.classify import classify_by_maps, promote_long
 from dotpuzzle.edges import detect_edges, level_sigmas
 from dotpuzzle.fdog import edge_tangent_flow, fdog_edges
 from dotpuzzle.params import Params
-from dotpuzzle.trace import chain_length, prune_and_join, trace_chains
+from dotpuzzle.chains import chain_length, prune_and_join, trace_chains
 
 
 def test_level_sigmas_follow_the_paper():
