@@ -128,12 +128,15 @@ def place_dots(points, k, min_gap, clear, features=(), step=0.25, spread=0.08, e
         keep[ia] = False
         if keep.any() and good.any():
             good &= _seg_point_dist(xy[:-1][keep], xy[1:][keep], p).min(axis=0) >= clear
-        # and its two new segments must not touch any other dot
+        # and its two new segments must not touch any other dot: a-c none but a (b too),
+        # c-b none but b (a too)
         others = np.delete(xy, [ia, ia + 1], axis=0)
-        if len(others) and good.any():
-            d1 = _seg_point_dist(np.repeat(q[a][None], len(p), 0), p, others)   # (n, m)
-            d2 = _seg_point_dist(p, np.repeat(q[b][None], len(p), 0), others)
-            good &= np.minimum(d1, d2).min(axis=1) >= clear
+        if good.any():
+            d1 = _seg_point_dist(np.repeat(q[a][None], len(p), 0), p,
+                                 np.vstack([others, q[b][None]]))   # (n, m + 1)
+            d2 = _seg_point_dist(p, np.repeat(q[b][None], len(p), 0),
+                                 np.vstack([others, q[a][None]]))
+            good &= np.minimum(d1.min(axis=1), d2.min(axis=1)) >= clear
         return good
 
     def ok(c, a, b):

@@ -214,7 +214,11 @@ def drop_dots(q, idx, bad, clear, rounds=20):
     idx = np.delete(idx, bad)
     for _ in range(rounds):
         hits = ambiguous_pairs(q[idx], clear)
-        drop = sorted({j for _, j in hits if 0 < j < len(idx) - 1})
+        last = len(idx) - 1
+        # drop the dot that touches the segment; the first and last stay, so for them one of
+        # the segment's own ends goes instead
+        drop = sorted({j if 0 < j < last else (i + 1 if i + 1 < last else i)
+                       for i, j in hits} - {0, last})
         if not drop:
             break
         idx = np.delete(idx, drop)
