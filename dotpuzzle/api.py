@@ -19,7 +19,7 @@ import numpy as np
 from .edges import Edges, detect_edges
 from .errors import InputError, UsageError
 from .graph import Graph, graph_from_edges
-from .line import Line, draw_line, significant_edges
+from .line import Line, draw_line, kept_span, significant_edges
 from .load import Photo, load_photo
 from .params import Params
 from .path import Path, find_path
@@ -41,11 +41,13 @@ class Drawing:
     def levels(self) -> int:
         return self.params.levels
 
-    def line(self, level: int | None = None, seed: int = 0, max_edges: int | None = None) -> Line:
+    def line(self, level: int | None = None, seed: int = 0, max_edges: int | None = None,
+             span=None) -> Line:
         """The continuous line at ``level`` (default: the finest, n).
 
         ``max_edges`` keeps only that many of the most significant contour edges (the rest
-        become auxiliary connections): how a puzzle fits its line to its number of dots.
+        become auxiliary connections): how a puzzle fits its line to its number of dots. The
+        line then runs from its first to its last kept edge, or over the walk's ``span``.
         """
         level = self.levels if level is None else int(level)
         check_level(level, self.levels)
@@ -53,10 +55,23 @@ class Drawing:
         with t("drawing"):
             keep = None if max_edges is None else \
                 significant_edges(self.path.graph, level, max_edges)
-            ln = draw_line(self.path.graph, self.path.walk, level, self.params, seed, keep,
-                           exact_ends=max_edges is None)
+            if span is None and keep is not None:
+                span = kept_span(self.path.walk, keep)
+            ln = draw_line(self.path.graph, self.path.walk, level, self.params, seed, keep, span)
         self.timings["drawing"] = self.timings.get("drawing", 0.0) + t["drawing"]
         return ln
+
+    @property
+    def frame(self):
+        """The contours' extent in photo pixels (x0, y0, x1, y1)."""
+        pts = self.to_source(np.vstack(self.path.graph.polylines))
+        return (*pts.min(axis=0), *pts.max(axis=0))
+
+    def puzzle_span(self, level: int, dots: int):
+        """The walk stretch a puzzle of ``dots`` dots at ``level`` draws: give it to the puzzles
+        of a differentiated set so that they all share their start and end."""
+        keep = significant_edges(self.path.graph, level, puzzle_edges(dots))
+        return kept_span(self.path.walk, keep)
 
     def to_source(self, xy):
         return self.photo.to_source(xy)
@@ -141,7 +156,7 @@ def puzzle_edges(k: int) -> int:
 
 def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = None,
                 difficulty: str | None = None, template=None, title: str | None = None,
-                page: str | None = None, seed: int = 0, gutters=(0.0, 0.0)):
+                page: str | None = None, seed: int = 0, gutters=(0.0, 0.0), span=None):
     """The connect-the-dots puzzle of a drawing.
 
     Parameters
@@ -157,6 +172,9 @@ def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = N
         Default: from the photo's file name.
     page : {'a4', 'letter'}, optional
     seed : int
+    span : (i0, i1), optional
+        The stretch of the walk to draw (see :meth:`Drawing.puzzle_span`); by default from
+        the first to the last edge the puzzle keeps.
 
     Returns
     -------
@@ -173,8 +191,9 @@ def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = N
     if title is None:
         title = default_title(drawing.photo.path)
     t = Timings()
-    line = drawing.line(level, seed, max_edges=puzzle_edges(k))
-    pz = layout_puzzle(line, drawing.to_source, tpl, k, title, page, seed, gutters, t)
+    line = drawing.line(level, seed, max_edges=puzzle_edges(k), span=span)
+    pz = layout_puzzle(line, drawing.to_source, tpl, k, title, page, seed, gutters, t,
+                       frame=drawing.frame if span is not None else None)
     drawing.timings.update({key: drawing.timings.get(key, 0.0) + v for key, v in t.items()})
     return pz
 

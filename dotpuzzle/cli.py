@@ -116,6 +116,8 @@ def build_parser():
                    help="each photo at every detail level with its matching difficulty")
     p.add_argument("--force", action="store_true", help="redo puzzles already made")
     p.add_argument("--cover", action="store_true", help="give the book a cover and contents")
+    p.add_argument("--book-title", default="Connect the dots", metavar="TEXT",
+                   help="the book's title (cover, metadata)")
     _make_opts(p)
     _line_opts(p)
     _common(p)

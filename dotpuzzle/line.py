@@ -121,6 +121,12 @@ def significant_edges(graph: Graph, level: int, count: int) -> np.ndarray:
     return keep
 
 
+def kept_span(walk: Walk, keep):
+    """(first, last) walk positions of the edges in the mask ``keep``."""
+    pos = np.flatnonzero(np.asarray(keep, bool)[walk.edges])
+    return (int(pos[0]), int(pos[-1])) if len(pos) else (0, len(walk.edges) - 1)
+
+
 def level_of_detail(graph: Graph, walk: Walk, level: int, keep=None):
     """Section 6.1: the walk at ``level`` as a list of steps.
 
@@ -211,7 +217,7 @@ def trim_distances(kinds_lengths, params: Params):
 
 
 def draw_line(graph: Graph, walk: Walk, level: int, params: Params = Params(),
-              seed: int = 0, keep=None, exact_ends: bool = True) -> Line:
+              seed: int = 0, keep=None, span=None) -> Line:
     """The continuous line of ``walk`` at detail level ``level``.
 
     Parameters
@@ -226,17 +232,18 @@ def draw_line(graph: Graph, walk: Walk, level: int, params: Params = Params(),
         Seeds the sideways shifts of duplicate edges.
     keep : ndarray of bool, optional
         Only these edges may be drawn (see :func:`significant_edges`).
-    exact_ends : bool
-        Begin and end exactly on the walk's end vertices (the default, so that every level
-        shares its endpoints); otherwise auxiliary runs at either end are left out.
+    span : (i0, i1), optional
+        Draw only the walk's steps i0..i1 (a puzzle leaves out the parts before its first and
+        after its last kept edge). The line begins and ends exactly on the vertices where that
+        stretch does, at every level.
     """
     rng = np.random.default_rng(seed)
+    if span is not None:
+        i0, i1 = int(span[0]), int(span[1])
+        verts = walk.vertices(graph)
+        walk = Walk(walk.edges[i0:i1 + 1], walk.forward[i0:i1 + 1], int(verts[i0]),
+                    int(verts[i1 + 1]))
     steps = level_of_detail(graph, walk, level, keep)
-    if not exact_ends:
-        while steps and steps[0][0] == "aux":
-            steps.pop(0)
-        while steps and steps[-1][0] == "aux":
-            steps.pop()
     lengths = graph.lengths
     o_end = end_directions(graph)
     base = np.where(graph.dup_of >= 0, graph.dup_of, np.arange(graph.n_edges))
@@ -272,8 +279,7 @@ def draw_line(graph: Graph, walk: Walk, level: int, params: Params = Params(),
         return o_end[e, end]
 
     # the line begins and ends exactly on the walk's end vertices, at every level
-    if exact_ends or not steps:
-        knots.append(np.asarray(graph.points[walk.start], float))
+    knots.append(np.asarray(graph.points[walk.start], float))
     k = 0
     pending_start_tangent = None
     while k < len(steps):
@@ -357,8 +363,7 @@ def draw_line(graph: Graph, walk: Walk, level: int, params: Params = Params(),
             knots.extend(_resample(seg, KNOT_SPACING))
         seen.add(base[e])
         k += 1
-    if exact_ends or not steps:
-        knots.append(np.asarray(graph.points[walk.end], float))
+    knots.append(np.asarray(graph.points[walk.end], float))
     runs.append([np.array(knots), pending_start_tangent, None])
     # each run continues from where the previous one ended (a shared tip knot)
     beziers = []

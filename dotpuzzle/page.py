@@ -73,11 +73,14 @@ def _fit(text, size, width_mm):
 
 def _footer(pg: _Page, p: Puzzle, number):
     lay = p.layout
-    if number is None or lay.footer_baseline is None:
+    if number is None:
         return
+    # a template without a footer still gets its number (in a book) in the bottom margin
+    y = lay.footer_baseline if lay.footer_baseline is not None else \
+        lay.size_mm[1] - 0.45 * lay.margins_mm[3]
     pg.c.setFillGray(0.3)
-    pg.c.setFont(REGULAR, p.template.text_font_pt)
-    pg.c.drawCentredString(*pg.xy(lay.size_mm[0] / 2, lay.footer_baseline), str(number))
+    pg.c.setFont(REGULAR, min(p.template.text_font_pt, 10))
+    pg.c.drawCentredString(*pg.xy(lay.size_mm[0] / 2, y), str(number))
     pg.c.setFillGray(0)
 
 

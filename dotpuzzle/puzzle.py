@@ -104,8 +104,11 @@ def dot_count(difficulty=None, dots=None, template: Template | None = None) -> i
     return DIFFICULTY_DOTS[diff][2]
 
 
-def fit_line(line: Line, to_source, picture, inset):
+def fit_line(line: Line, to_source, picture, inset, frame=None):
     """The map working px -> page mm that makes the line fill ``picture`` less ``inset``.
+
+    ``frame`` (x0, y0, x1, y1 in photo pixels), when given, is fitted instead of the line's own
+    extent, so that puzzles of one photo at several levels share one scale and place.
 
     Returns
     -------
@@ -114,8 +117,11 @@ def fit_line(line: Line, to_source, picture, inset):
     scale : float
         Millimetres per photo pixel.
     """
-    pts = to_source(line.points)
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    if frame is None:
+        pts = to_source(line.points)
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+    else:
+        lo, hi = np.asarray(frame[:2], float), np.asarray(frame[2:], float)
     x0, y0, x1, y1 = picture
     aw, ah = (x1 - x0) - 2 * inset, (y1 - y0) - 2 * inset
     span = np.maximum(hi - lo, 1e-9)
@@ -129,8 +135,8 @@ def fit_line(line: Line, to_source, picture, inset):
 
 
 def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str = "",
-                page: str | None = None, seed: int = 0, gutters=(0.0, 0.0),
-                timings: Timings | None = None) -> Puzzle:
+                  page: str | None = None, seed: int = 0, gutters=(0.0, 0.0),
+                  timings: Timings | None = None, frame=None) -> Puzzle:
     """Dots and numbers for ``line`` on a page.
 
     Parameters
@@ -149,6 +155,8 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
         Seeds the label annealing.
     gutters : (left, right)
         Extra inner margin for a bound book's page.
+    frame : (x0, y0, x1, y1), optional
+        The photo-pixel box to fit to the page (default: the line's extent).
     """
     t = timings if timings is not None else Timings()
     register_fonts()
@@ -157,7 +165,7 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
     fpt = template.label_font_pt
     label_h = DIGIT_HEIGHT * fpt * PT_MM
     inset = label_h + r + 1.0
-    to_page, scale = fit_line(line, to_source, lay.picture, inset)
+    to_page, scale = fit_line(line, to_source, lay.picture, inset, frame)
     line_mm = to_page(line.beziers)
     path = flatten(line_mm, 0.25)
     min_gap = max(2 * r + 0.5, 0.6 * label_h)
@@ -272,3 +280,30 @@ def check_puzzle(p: Puzzle) -> dict:
     return {"label_label_overlaps": lab_lab, "label_dot_overlaps": lab_dot,
             "min_dot_gap_mm": float(d.min()) if k > 1 else math.inf, "ambiguous": amb,
             "labels_outside": outside, "labels_clear_of_line": 1 - on_line / max(k, 1)}
+
+
+def puzzle_to_dict(p: Puzzle) -> dict:
+    """A JSON-ready dict from which :func:`puzzle_from_dict` rebuilds the same puzzle."""
+    import dataclasses
+    tpl = dataclasses.asdict(p.template)
+    tpl["hundreds_colors"] = list(tpl["hundreds_colors"])
+    return {"title": p.title, "template": tpl, "layout": dataclasses.asdict(p.layout),
+            "line_mm": np.round(p.line_mm, 4).tolist(), "path_mm": np.round(p.path_mm, 4).tolist(),
+            "dots": np.round(p.dots, 4).tolist(), "labels": np.round(p.labels, 4).tolist(),
+            "colors": list(p.colors), "dot_radius_mm": p.dot_radius_mm,
+            "label_font_pt": p.label_font_pt, "level": p.level, "stats": p.stats}
+
+
+def puzzle_from_dict(d: dict) -> Puzzle:
+    tpl = dict(d["template"])
+    tpl["hundreds_colors"] = tuple(tpl["hundreds_colors"])
+    lay = dict(d["layout"])
+    for key in ("size_mm", "margins_mm", "picture"):
+        lay[key] = tuple(lay[key])
+    return Puzzle(title=d["title"], template=Template(**tpl), layout=Layout(**lay),
+                  line_mm=np.array(d["line_mm"], float).reshape(-1, 4, 2),
+                  path_mm=np.array(d["path_mm"], float).reshape(-1, 2),
+                  dots=np.array(d["dots"], float).reshape(-1, 2),
+                  labels=np.array(d["labels"], float).reshape(-1, 4), colors=tuple(d["colors"]),
+                  dot_radius_mm=d["dot_radius_mm"], label_font_pt=d["label_font_pt"],
+                  level=d["level"], stats=d.get("stats", {}))

@@ -1,0 +1,80 @@
+"""Batches and books: a manifest with a corrupt photo among good ones, the book, reruns."""
+import json
+import shutil
+
+import pytest
+
+from dotpuzzle.cli import main
+
+from conftest import SAMPLES
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    d = tmp_path_factory.mktemp("batch")
+    shutil.copy(SAMPLES / "chelsea.jpg", d / "cat.jpg")
+    shutil.copy(SAMPLES / "astronaut.jpg", d / "astronaut.jpg")
+    (d / "broken.jpg").write_bytes(b"\xff\xd8\xff\xe0 not really a jpeg")
+    (d / "manifest.csv").write_text(
+        "photo,title,difficulty,seed,template\n"
+        "cat.jpg,Kitty,easy,1,classroom\n"
+        "broken.jpg,Broken,easy,1,\n"
+        "astronaut.jpg,Space,medium,2,activity-book\n")
+    return d
+
+
+def test_manifest_batch_book_and_rerun(folder, tmp_path, capsys):
+    from pypdf import PdfReader
+    out = tmp_path / "out"
+    book = tmp_path / "book.pdf"
+    argv = ["batch", "--manifest", str(folder / "manifest.csv"), "-o", str(out), "--book",
+            str(book), "--cover", "--jobs", "2", "--work-size", "512"]
+    assert main(argv) == 1                                  # one photo failed
+    err = capsys.readouterr().err
+    assert "2 made" in err and "1 failed" in err and "broken.jpg" in err
+    rep = json.loads((out / "report.json").read_text())
+    status = {p["name"]: p["status"] for p in rep["puzzles"]}
+    assert status == {"cat": "made", "broken": "failed", "astronaut": "made"}
+    assert "not" in [p for p in rep["puzzles"] if p["name"] == "broken"][0]["reason"]
+    assert (out / "cat.pdf").exists() and not (out / "broken.pdf").exists()
+    # the book: cover, contents, 2 puzzles, then their 2 keys, each titled with its page
+    rd = PdfReader(str(book))
+    assert len(rd.pages) == 6 == rep["book_pages"]
+    texts = [pg.extract_text() for pg in rd.pages]
+    assert "Contents" in texts[1] and "Kitty" in texts[1] and "Space" in texts[1]
+    assert "Kitty" in texts[2] and "Space" in texts[3]
+    assert "Kitty (page 3)" in texts[4] and "Space (page 4)" in texts[5]
+    first = (out / "cat.pdf").read_bytes()
+    # a rerun skips what is made; --force redoes it, byte for byte the same
+    assert main(argv) == 1
+    assert "2 skipped" in capsys.readouterr().err
+    assert main(argv + ["--force"]) == 1
+    assert "2 made" in capsys.readouterr().err
+    assert (out / "cat.pdf").read_bytes() == first
+
+
+def test_all_levels_share_their_ends(folder, tmp_path, capsys):
+    out = tmp_path / "set"
+    assert main(["batch", str(folder / "cat.jpg"), "-o", str(out), "--all-levels",
+                 "--work-size", "512", "--jobs", "1"]) == 0
+    capsys.readouterr()
+    dots, starts, ends = [], [], []
+    for lv in (1, 2, 3):
+        side = json.loads((out / f"cat-level{lv}.json").read_text())
+        pz = side["puzzle"]
+        dots.append(len(pz["dots"]))
+        starts.append(pz["dots"][0])
+        ends.append(pz["dots"][-1])
+        assert pz["level"] == lv
+    assert dots[0] < dots[1] < dots[2]
+    assert starts[0] == starts[1] == starts[2] and ends[0] == ends[1] == ends[2]
+
+
+def test_bad_manifest_is_refused_with_rows(folder, tmp_path, capsys):
+    bad = folder / "bad.csv"
+    bad.write_text("photo,difficulty,colour\ncat.jpg,impossible,red\n,easy,\n")
+    rc = main(["batch", "--manifest", str(bad), "-o", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1
+    assert "'colour'" in err and "row 2, difficulty" in err and "row 3, photo" in err
+    assert not (tmp_path / "o").exists()
