@@ -140,8 +140,7 @@ def trace(photo, params: Params = Params(), start=None, end=None, work_size: int
     edges = detect_edges(photo.image, params, t, keep_filtered)
     if not edges.segments:
         raise InputError(f"{photo.path}: no contours found in the photo (is it blank?)")
-    with t("graph"):
-        graph = graph_from_edges(edges, params)
+    graph = graph_from_edges(edges, params, t)
     if graph.n_edges == 0:
         raise InputError(f"{photo.path}: no contours found in the photo (is it blank?)")
     path = find_path(graph, params, start, end, t)

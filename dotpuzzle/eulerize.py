@@ -93,56 +93,62 @@ def _path_edges(pred_row, source, target, edge_of):
 def _match(graph, odd, lengths, params, free_ends):
     """Pairs of odd vertices, and for each whether a direct edge joins it, by the matching."""
     m, _ = _csr(graph, lengths)
-    k = min(params.matching_k, len(odd) - 1)
-    pos = {int(v): i for i, v in enumerate(odd)}
+    n = len(odd)
+    k = min(params.matching_k, n - 1)
     xy = graph.points[odd]
-    cand = {}
-    near = cKDTree(xy).query_pairs(params.epsilon, output_type="ndarray") if len(odd) > 1 \
+    near = cKDTree(xy).query_pairs(params.epsilon, output_type="ndarray") if n > 1 \
         else np.zeros((0, 2), np.int64)
-    near_of = [[] for _ in odd]
-    for i, j in near:
-        near_of[i].append(j)
-        near_of[j].append(i)
-    for c0 in range(0, len(odd), _CHUNK):
-        rows = dijkstra(m, directed=False, indices=odd[c0:c0 + _CHUNK])
-        for r, row in enumerate(rows):
-            i = c0 + r
-            lo = row[odd]
-            lo[i] = np.inf
-            order = np.argpartition(lo, k - 1)[:k] if k > 0 else []
-            for j in set(int(j) for j in order) | set(near_of[i]):
-                if j == i:
-                    continue
-                l_ij = lo[j]
-                d_ij = float(np.hypot(*(xy[i] - xy[j])))
-                direct = d_ij < params.epsilon and l_ij > params.kappa * d_ij
-                cost = d_ij if direct else l_ij
-                if not np.isfinite(cost):
-                    continue
-                key = (min(i, j), max(i, j))
-                if key not in cand or cost < cand[key][0]:
-                    cand[key] = (cost, direct)
-    big = 1.0 + max((c for c, _ in cand.values()), default=1.0)
+    ii, jj, ll = [], [], []
+    for c0 in range(0, n, _CHUNK):
+        lo = dijkstra(m, directed=False, indices=odd[c0:c0 + _CHUNK])[:, odd]   # (c, n)
+        rows = np.arange(c0, c0 + len(lo))
+        lo[rows - c0, rows] = np.inf
+        if k > 0:
+            nn = np.argpartition(lo, k - 1, axis=1)[:, :k]
+            ii.append(np.repeat(rows, k))
+            jj.append(nn.ravel())
+            ll.append(lo[np.repeat(rows - c0, k), nn.ravel()])
+        # straight-line neighbours within epsilon, whatever their path length
+        sel = (near[:, 0] >= c0) & (near[:, 0] < c0 + len(lo))
+        ii.append(near[sel, 0])
+        jj.append(near[sel, 1])
+        ll.append(lo[near[sel, 0] - c0, near[sel, 1]])
+    i = np.concatenate(ii) if ii else np.zeros(0, np.int64)
+    j = np.concatenate(jj) if jj else np.zeros(0, np.int64)
+    l_ij = np.concatenate(ll) if ll else np.zeros(0)
+    d_ij = np.hypot(*(xy[i] - xy[j]).T)
+    direct = (d_ij < params.epsilon) & (l_ij > params.kappa * d_ij)
+    cost = np.where(direct, d_ij, l_ij)
+    a, b = np.minimum(i, j), np.maximum(i, j)
+    ok = np.isfinite(cost) & (a != b)
+    a, b, cost, direct = a[ok], b[ok], cost[ok], direct[ok]
+    # one candidate per pair, the cheaper
+    order = np.lexsort((cost, b, a))
+    a, b, cost, direct = a[order], b[order], cost[order], direct[order]
+    first = np.ones(len(a), bool)
+    first[1:] = (a[1:] != a[:-1]) | (b[1:] != b[:-1])
+    a, b, cost, direct = a[first], b[first], cost[first], direct[first]
+    is_direct = {(int(x), int(y)): bool(z) for x, y, z in zip(a, b, direct)}
+    big = 1.0 + (cost.max() if len(cost) else 1.0)
     g = rx.PyGraph()
-    g.add_nodes_from(range(len(odd) + (2 if free_ends else 0)))
-    for (i, j), (cost, _) in cand.items():
-        g.add_edge(i, j, int(round((big - cost) * 100)))
+    g.add_nodes_from(range(n + (2 if free_ends else 0)))
+    w = np.round((big - cost) * 100).astype(np.int64)
+    g.add_edges_from(list(zip(a.tolist(), b.tolist(), w.tolist())))
     if free_ends:
         # two virtual vertices: whichever odd vertices they take become the path's ends
-        for a in (len(odd), len(odd) + 1):
-            for i in range(len(odd)):
-                g.add_edge(i, a, int(round(big * 100)))
-    mate = rx.max_weight_matching(g, max_cardinality=True, weight_fn=lambda w: w)
+        top = int(round(big * 100))
+        g.add_edges_from([(x, v, top) for v in (n, n + 1) for x in range(n)])
+    mate = rx.max_weight_matching(g, max_cardinality=True, weight_fn=lambda x: x)
     pairs, ends, matched = [], [], set()
-    for i, j in mate:
-        i, j = min(i, j), max(i, j)
-        matched |= {i, j}
-        if j >= len(odd):
-            ends.append(int(odd[i]))
+    for x, y in mate:
+        x, y = min(x, y), max(x, y)
+        matched |= {x, y}
+        if y >= n:
+            ends.append(int(odd[x]))
             continue
-        pairs.append((int(odd[i]), int(odd[j]), cand[(i, j)][1]))
+        pairs.append((int(odd[x]), int(odd[y]), is_direct[(x, y)]))
     # a sparse candidate graph may lack a perfect matching: pair the rest nearest-first
-    rest = [i for i in range(len(odd)) if i not in matched]
+    rest = [x for x in range(n) if x not in matched]
     if free_ends and len(ends) < 2:
         while len(ends) < 2 and rest:
             ends.append(int(odd[rest.pop()]))
@@ -152,10 +158,10 @@ def _match(graph, odd, lengths, params, free_ends):
         np.fill_diagonal(sub, np.inf)
         left = set(range(len(rest)))
         for flat in np.argsort(sub, axis=None):
-            a, b = np.unravel_index(flat, sub.shape)
-            if a in left and b in left and a != b:
-                pairs.append((int(odd[rest[a]]), int(odd[rest[b]]), False))
-                left -= {a, b}
+            p, q = np.unravel_index(flat, sub.shape)
+            if p in left and q in left and p != q:
+                pairs.append((int(odd[rest[p]]), int(odd[rest[q]]), False))
+                left -= {p, q}
     return pairs, ends
 
 

@@ -46,9 +46,20 @@ class Walk:
 
 
 def end_directions(graph: Graph, reach=8.0):
-    """o at both ends of every edge: unit vectors pointing away from the vertex, (E, 2, 2)."""
+    """o at both ends of every edge: unit vectors pointing away from the vertex, (E, 2, 2).
+
+    Each is the direction to the polyline's point ``reach`` px along (or half-way, for short
+    edges), the straight ends for an edge that comes back to its start.
+    """
     out = np.zeros((graph.n_edges, 2, 2))
     for e, p in enumerate(graph.polylines):
+        p = np.asarray(p, float)
+        if len(p) == 2:
+            d = p[1] - p[0]
+            n = np.hypot(*d)
+            if n > 0:
+                out[e, 0], out[e, 1] = d / n, -d / n
+            continue
         out[e, 0] = _direction(p, True, reach)
         out[e, 1] = _direction(p, False, reach)
     return out

@@ -14,11 +14,11 @@
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.spatial import Delaunay, QhullError, cKDTree
-from skimage.measure import approximate_polygon
 
 from .params import Params
 
@@ -122,39 +122,30 @@ class _UnionFind:
 
 
 def corner_indices(points, tolerance=2.0, angle=60.0):
-    """Indices of the interior points where a chain's polygon approximation turns sharply.
+    """Indices of the interior points where a chain turns sharply (its curvature corners).
 
-    Parameters
-    ----------
-    points : ndarray, shape (k, 2)
-    tolerance : float
-        Douglas-Peucker tolerance of :func:`skimage.measure.approximate_polygon`.
-    angle : float
-        Turns above this many degrees are corners.
+    The turn at point i is the angle between the chords from i - w to i and from i to i + w,
+    with w = 2 tolerance + 1 px (a scale that ignores the pixel staircase); corners are its
+    local maxima above ``angle`` degrees, at least w from the ends and from each other.
     """
     pts = np.asarray(points, float)
-    if len(pts) < 5:
+    w = max(2, int(round(2 * tolerance + 1)))
+    if len(pts) < 2 * w + 1:
         return []
-    poly = approximate_polygon(pts, tolerance)
-    # map the polygon's vertices (a subset of the points, in order) back to indices
-    idx, j = [], 0
-    for q in poly:
-        while j < len(pts) and not (pts[j, 0] == q[0] and pts[j, 1] == q[1]):
-            j += 1
-        if j == len(pts):
-            break
-        idx.append(j)
+    a = pts[w:-w] - pts[:-2 * w]
+    b = pts[2 * w:] - pts[w:-w]
+    na, nb = np.hypot(*a.T), np.hypot(*b.T)
+    ok = (na > 0) & (nb > 0)
+    cos = np.ones(len(a))
+    cos[ok] = (a[ok] * b[ok]).sum(1) / (na[ok] * nb[ok])
+    turn = np.full(len(pts), -1.0)
+    turn[w:-w] = np.degrees(np.arccos(np.clip(cos, -1, 1)))
+    cand = np.flatnonzero(turn > angle)
     out = []
-    cos_lim = math.cos(math.radians(angle))
-    for a, b, c in zip(idx[:-2], idx[1:-1], idx[2:]):
-        d1 = pts[b] - pts[a]
-        d2 = pts[c] - pts[b]
-        n1, n2 = np.hypot(*d1), np.hypot(*d2)
-        if n1 == 0 or n2 == 0:
-            continue
-        if d1 @ d2 / (n1 * n2) < cos_lim and 2 <= b <= len(pts) - 3:
-            out.append(b)
-    return out
+    for i in cand[np.argsort(-turn[cand], kind="stable")]:
+        if all(abs(i - j) > w for j in out):
+            out.append(int(i))
+    return sorted(out)
 
 
 def _split_segments(segments, levels, closed, params):
@@ -245,7 +236,8 @@ def _direction(poly, from_start=True, reach=6.0):
     return d / n if n > 0 else np.zeros(2)
 
 
-def build_graph(segments, levels, closed=None, params: Params = Params()) -> Graph:
+def build_graph(segments, levels, closed=None, params: Params = Params(),
+                timings=None) -> Graph:
     """The connected contour graph G of section 4.3.
 
     Parameters
@@ -257,12 +249,18 @@ def build_graph(segments, levels, closed=None, params: Params = Params()) -> Gra
     closed : sequence of bool, optional
         Which segments are closed loops (their last point repeats the first).
     params : Params
+    timings : Timings, optional
+        Adds Table 1's ``graph`` (vertices), ``delaunay`` (triangulations and auxiliary edges)
+        and ``merging`` (the reduction).
 
     Returns
     -------
     Graph
         Connected whenever there is at least one segment; with none, an empty graph.
     """
+    from .timing import Timings
+    t = timings if timings is not None else Timings()
+    t0 = time.perf_counter()
     segments = [np.asarray(s, float) for s in segments]
     closed = np.zeros(len(segments), bool) if closed is None else np.asarray(closed, bool)
     pieces, piece_levels = _split_segments(segments, levels, closed, params)
@@ -301,6 +299,8 @@ def build_graph(segments, levels, closed=None, params: Params = Params()) -> Gra
     deg = np.bincount(base_uv.ravel(), minlength=nv)
     used_vertex = deg > 0
 
+    t1 = time.perf_counter()
+    t["graph"] = t.get("graph", 0.0) + t1 - t0
     # V': subdivision points every h along each base edge
     sub_piece, sub_index, sub_xy = [], [], []
     for e, poly in enumerate(base_poly):
@@ -376,6 +376,8 @@ def build_graph(segments, levels, closed=None, params: Params = Params()) -> Gra
                 deg_p[b] += 1
                 break
 
+    t2 = time.perf_counter()
+    t["delaunay"] = t.get("delaunay", 0.0) + t2 - t1
     # reduction: only subdivision points that anchor an auxiliary edge stay vertices
     anchors = sorted({k for pair in aux_pairs for k in pair if k >= n_v})
     points = list(vpos)
@@ -419,12 +421,13 @@ def build_graph(segments, levels, closed=None, params: Params = Params()) -> Gra
         "T_V": vpos[vids][tv] if len(tv) else np.zeros((0, 2, 2)),
         "T_Vp": all_xy[tvp] if len(tvp) else np.zeros((0, 2, 2)),
     }
+    t["merging"] = t.get("merging", 0.0) + time.perf_counter() - t2
     return Graph(points=points[live], original=np.array(original, bool)[live], u=renum[u],
                  v=renum[v], polylines=tuple(polys), levels=np.array(levs, np.int64),
                  aux=np.array(aux_flags, bool), dup_of=np.full(len(u), -1, np.int64),
                  debug=debug)
 
 
-def graph_from_edges(edges, params: Params = Params()) -> Graph:
+def graph_from_edges(edges, params: Params = Params(), timings=None) -> Graph:
     """:func:`build_graph` of an :class:`~dotpuzzle.edges.Edges` result."""
-    return build_graph(edges.segments, edges.levels, edges.closed, params)
+    return build_graph(edges.segments, edges.levels, edges.closed, params, timings)

@@ -206,4 +206,7 @@ def test_degenerate_inputs():
     # collinear and duplicate points in the triangulation
     assert len(_delaunay_edges(np.array([[0, 0], [1, 0], [2, 0], [3, 0.0]]))) == 3
     assert len(_delaunay_edges(np.array([[0, 0], [0, 0], [1, 1.0]]))) >= 2
-    assert corner_indices(np.array([[0, 0], [10, 0], [20, 0], [20, 10], [20, 20]]), 1, 60) == [2]
+    ell = np.array([[x, 0] for x in range(21)] + [[20, y] for y in range(1, 21)], float)
+    assert corner_indices(ell, 2.0, 60) == [20]                       # an L's corner
+    arc = 100 * np.stack([np.cos(np.linspace(0, 1, 80)), np.sin(np.linspace(0, 1, 80))], 1)
+    assert corner_indices(arc, 2.0, 60) == []                         # a smooth arc has none
