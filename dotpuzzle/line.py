@@ -5,7 +5,9 @@
    vertices, drawn as an auxiliary connection. Level n keeps every contour edge.
 2. Trimming (6.2): d_trim(e) = min(lambda, gamma l_e) (eq. 4); at each vertex
    t(v_i) = min(d_trim(e_(i-1)), d_trim(e_i)) (eq. 5), with d_trim = ``trim_end`` before the
-   first and after the last edge and d_trim = lambda for auxiliary edges, which are not trimmed.
+   first and after the last edge; auxiliary edges are not trimmed and take d_trim =
+   ``aux_trim`` (the paper's lambda, or 0 by default so that a contour running into an
+   auxiliary connection, typically at a dead end, is drawn to its tip).
 3. Curves (6.3): the trimmed edges, smoothed, are knots of one centripetal Catmull-Rom spline,
    so consecutive edges are joined by Catmull-Rom connecting curves; an auxiliary run becomes
    a curve from the end of the previous edge through its vertices to the start of the next;
@@ -206,7 +208,7 @@ def trim_distances(kinds_lengths, params: Params):
         if k < 0 or k >= len(kinds_lengths):
             return params.trim_end
         aux, length = kinds_lengths[k]
-        return params.lam if aux else min(params.lam, params.gamma * length)
+        return params.aux_trim if aux else min(params.lam, params.gamma * length)
 
     out = []
     for k in range(len(kinds_lengths)):
@@ -346,6 +348,13 @@ def draw_line(graph: Graph, walk: Walk, level: int, params: Params = Params(),
             continue
         p = _smooth(course(e, fwd), params.smooth_sigma)
         seg = _cut(p, t0, polyline_length(p) - t1)
+        if k > 0 and steps[k - 1][0] == "edge" and (k - 1) not in pair_at.values():
+            # a sharp turn between two drawn edges: the connecting curve goes through the
+            # vertex itself, so the corner is drawn rather than cut
+            o_prev, o_cur = direction_at(steps[k - 1], False), direction_at(st, True)
+            turn = math.degrees(math.acos(float(np.clip(-(o_prev @ o_cur), -1, 1))))
+            if turn > params.corner_keep:
+                knots.append(np.asarray(course(e, fwd)[0], float))
         if base[e] in seen:
             # a duplicate: through its curvature-change points, each pushed sideways
             ctrl = approximate_polygon(seg, params.duplicate_tolerance)

@@ -82,7 +82,13 @@ class Params:
     # -- line (6) --
     gamma: float = _p(0.12, "gamma", "trimming share of an edge's length (eq. 4)", "line", 0, 0.5)
     lam: float = _p(25.0, "lambda", "largest trimming distance (px, eq. 4)", "line", 0, 1000)
+    aux_trim: float = _p(0.0, "", "d_trim of an auxiliary edge: where an edge meets one it is "
+                         "trimmed by min(this, d_trim(edge)); the paper uses lambda (25)", "line",
+                         0, 1000)
     trim_end: float = _p(10.0, "", "d_trim at the two ends of the line (px)", "line", 0, 1000)
+    corner_keep: float = _p(50.0, "", "where two drawn edges meet at a turn sharper than this, the "
+                            "connecting curve passes through their vertex (degrees; 180 = never, "
+                            "the paper's way)", "line", 0, 180)
     smooth_sigma: float = _p(1.5, "", "Gaussian smoothing of edge polylines (px)", "line", 0, 20)
     duplicate_offset: float = _p(2.5, "", "largest sideways shift of a duplicate's control "
                                  "points (px)", "line", 0, 100)

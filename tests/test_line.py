@@ -38,7 +38,8 @@ def test_flatten_steps_are_short():
 
 
 def test_trim_distances_follow_eqs_4_and_5():
-    p = Params()
+    import dataclasses
+    p = dataclasses.replace(Params(), aux_trim=25.0)          # the paper: d_trim(aux) = lambda
     # edges of length 100, 500, an auxiliary connection, 50
     kl = [(False, 100.0), (False, 500.0), (True, 0.0), (False, 50.0)]
     t = trim_distances(kl, p)
@@ -47,6 +48,9 @@ def test_trim_distances_follow_eqs_4_and_5():
     assert t[1] == (min(d[0], d[1]), min(d[1], d[2]))
     assert t[3] == (min(d[2], d[3]), min(d[3], 10))
     assert t[0] == (10, 12) and t[1] == (12, 25) and t[3] == (6, 6)
+    # by default an edge meeting an auxiliary connection is not trimmed there
+    t = trim_distances(kl, Params())
+    assert t[1] == (12, 0) and t[2] == (0, 0) and t[3] == (0, 6)
 
 
 def _graph(points, edges, dup_of=None):
