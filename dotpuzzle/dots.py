@@ -1,7 +1,7 @@
 """Numbered dots along the line (the puzzle's first half; paper 7.2 goes no further).
 
-The line is resampled finely; its two ends, its corners and curvature extremes, and the tips
-of curls and cusps go in first, then dots are inserted one by one where the straight polyline
+The line is resampled finely; its two ends, then the tips of curls and cusps and its sharpest
+corners (up to a quarter of the dots) go in first, then dots are inserted one by one where the straight polyline
 through the dots strays furthest from the line (Douglas-Peucker order, with a little weight on
 long gaps so that dots also spread out), until there are K of them. A dot is only placed where
 it keeps the puzzle readable:
@@ -31,7 +31,8 @@ def resample(points, step):
 
 
 def corner_indices(q, step, window_mm=3.0, angle_deg=50.0):
-    """Indices of local maxima of the turn over +-window that exceed ``angle_deg``."""
+    """Indices of local maxima of the turn over +-window that exceed ``angle_deg``, sharpest
+    first."""
     w = max(1, int(round(window_mm / step)))
     if len(q) < 2 * w + 3:
         return np.zeros(0, np.int64)
@@ -49,7 +50,8 @@ def corner_indices(q, step, window_mm=3.0, angle_deg=50.0):
         if full[i] >= angle_deg and full[i] == full[max(0, i - w):i + w + 1].max():
             if not peaks or i - peaks[-1] > w:
                 peaks.append(i)
-    return np.array(peaks, np.int64)
+    peaks = np.array(peaks, np.int64)
+    return peaks[np.argsort(-full[peaks], kind="stable")]     # sharpest first
 
 
 def _seg_point_dist(a, b, p):
@@ -120,17 +122,25 @@ def place_dots(points, k, min_gap, clear, features=(), step=0.25, spread=0.08, e
         """Which of the indices ``cs`` may take a dot between consecutive dots a and b?"""
         p = q[cs]
         xy = q[order]
-        gaps = np.hypot(p[:, None, 0] - xy[None, :, 0], p[:, None, 1] - xy[None, :, 1])
-        good = (gaps.min(axis=1) >= min_gap) & (gaps[:, 0] >= end_gap) & (gaps[:, -1] >= end_gap)
+        # only dots and segments near the candidates, the a-b chord and its ends can matter
+        box_lo = np.minimum(p.min(axis=0), np.minimum(q[a], q[b])) - max(min_gap, end_gap, clear)
+        box_hi = np.maximum(p.max(axis=0), np.maximum(q[a], q[b])) + max(min_gap, end_gap, clear)
+        near = np.all((xy >= box_lo) & (xy <= box_hi), axis=1)
+        gaps = np.hypot(p[:, None, 0] - xy[None, near, 0], p[:, None, 1] - xy[None, near, 1])
+        good = gaps.min(axis=1) >= min_gap if near.any() else np.ones(len(p), bool)
+        good &= (np.hypot(*(p - xy[0]).T) >= end_gap) & (np.hypot(*(p - xy[-1]).T) >= end_gap)
         ia = bisect.bisect_left(order, a)
         # the new dot must not touch an existing segment other than a-b
-        keep = np.ones(len(order) - 1, bool)
-        keep[ia] = False
-        if keep.any() and good.any():
-            good &= _seg_point_dist(xy[:-1][keep], xy[1:][keep], p).min(axis=0) >= clear
+        s_lo = np.minimum(xy[:-1], xy[1:])
+        s_hi = np.maximum(xy[:-1], xy[1:])
+        seg_near = np.all((s_hi >= box_lo) & (s_lo <= box_hi), axis=1)
+        seg_near[ia] = False
+        if seg_near.any() and good.any():
+            good &= _seg_point_dist(xy[:-1][seg_near], xy[1:][seg_near], p).min(axis=0) >= clear
         # and its two new segments must not touch any other dot: a-c none but a (b too),
         # c-b none but b (a too)
-        others = np.delete(xy, [ia, ia + 1], axis=0)
+        near[[ia, ia + 1]] = False
+        others = xy[near]
         if good.any():
             d1 = _seg_point_dist(np.repeat(q[a][None], len(p), 0), p,
                                  np.vstack([others, q[b][None]]))   # (n, m + 1)
@@ -155,13 +165,15 @@ def place_dots(points, k, min_gap, clear, features=(), step=0.25, spread=0.08, e
                 return int(chunk[np.argmax(good)])
         return None
 
-    # features and corners first, most important (sharpest) first where they fit
+    # curl and cusp tips, then corners, sharpest first, where they fit: up to a quarter of
+    # the dots, so that the rest can go where the polyline strays most
     feats = []
     for fx, fy in features:
         feats.append(int(np.argmin(np.hypot(q[:, 0] - fx, q[:, 1] - fy))))
     feats += list(corner_indices(q, step))
+    budget = len(order) + max(0, k // 4)
     for c in feats:
-        if len(order) >= k:
+        if len(order) >= min(k, budget):
             break
         j = bisect.bisect_left(order, c)
         if c <= start or c >= end or (j < len(order) and order[j] == c):

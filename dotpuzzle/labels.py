@@ -1,6 +1,6 @@
 """Placing the dots' numbers: point-feature label placement.
 
-Every dot gets candidate boxes all around it on three rings (8 directions each, the nearest
+Every dot gets candidate boxes all around it on five rings (16 directions each, the nearest
 ring preferred). A candidate is *allowed* when it stays inside the picture area and clear of
 every dot; its *cost* is its ring and direction, plus a heavy charge for each bit of the
 hidden line it covers (the solver's pencil goes there). Then, as in Christensen, Marks &
@@ -16,8 +16,8 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
-RINGS_MM = (0.3, 1.1, 2.2)          # gap between a dot's edge and its label's box
-DIRECTIONS = 8
+RINGS_MM = (0.3, 0.9, 1.6, 2.5, 3.5)  # gap between a dot's edge and its label's box
+DIRECTIONS = 16
 OVERLAP_PENALTY = 1e4
 LINE_COST = 60.0                    # per mm of hidden line under a label
 
@@ -28,11 +28,11 @@ def candidate_boxes(xy, sizes, radius):
     w = sizes[:, 0][:, None]
     h = sizes[:, 1][:, None]
     boxes, costs = [], []
-    # prefer upper right, then right, then up, ... (the reading habit of printed puzzles)
-    pref = [0.0, 0.1, 0.3, 0.6, 0.8, 0.7, 0.5, 0.2]
     for ring, gap in enumerate(RINGS_MM):
         for k in range(DIRECTIONS):
             ang = -math.pi / 4 + k * 2 * math.pi / DIRECTIONS   # starts at the upper right
+            # prefer the upper right, as printed puzzles do, the lower left least
+            pref = 0.4 * (1 - math.cos(ang + math.pi / 4))
             c, s = math.cos(ang), math.sin(ang)
             # box centre so that the box edge nearest the dot is r + gap away along the ray
             dx = c * (radius + gap) + np.sign(round(c, 6)) * w / 2
@@ -40,7 +40,7 @@ def candidate_boxes(xy, sizes, radius):
             cx = xy[:, 0][:, None] + dx
             cy = xy[:, 1][:, None] + dy
             boxes.append(np.concatenate([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2], axis=1))
-            costs.append(ring * 3.0 + pref[k])
+            costs.append(ring * 3.0 + pref)
     return np.stack(boxes, axis=1), np.array(costs)
 
 
@@ -76,11 +76,13 @@ def place_labels(xy, sizes, radius, area, line_pts, line_step, marker_radius=Non
     boxes : ndarray, shape (K, 4)
     placed : ndarray of bool
         False where no overlap-free place was found.
+    on_line : ndarray of bool
+        True where the chosen place covers part of the hidden line.
     """
     xy = np.asarray(xy, float)
     k = len(xy)
     if k == 0:
-        return np.zeros((0, 4)), np.zeros(0, bool)
+        return np.zeros((0, 4)), np.zeros(0, bool), np.zeros(0, bool)
     cand, base = candidate_boxes(xy, sizes, radius)
     C = cand.shape[1]
     flat = cand.reshape(-1, 4)
@@ -90,33 +92,43 @@ def place_labels(xy, sizes, radius, area, line_pts, line_step, marker_radius=Non
         radii[i] = r + 0.25
     x0, y0, x1, y1 = area
     allowed = (flat[:, 0] >= x0) & (flat[:, 1] >= y0) & (flat[:, 2] <= x1) & (flat[:, 3] <= y1)
-    # clear of every dot (its own included)
+    # clear of every dot (its own included): test the nearest dots of each candidate
     centers = 0.5 * (flat[:, :2] + flat[:, 2:])
     half_diag = 0.5 * np.hypot(flat[:, 2] - flat[:, 0], flat[:, 3] - flat[:, 1])
-    dot_tree = cKDTree(xy)
-    near = dot_tree.query_ball_point(centers, half_diag + radii.max())
-    for j, lst in enumerate(near):
-        if allowed[j] and lst:
-            ids = np.array(lst)
-            if _circle_hits_box(flat[j][None], xy[ids], radii[ids]).any():
-                allowed[j] = False
-    # cost: ring and direction, plus the hidden line under the box
+    reach = float(half_diag.max() + radii.max())
+    nk = min(k, 48)
+    dist, ids = cKDTree(xy).query(centers, nk, distance_upper_bound=reach)
+    ids = np.asarray(ids).reshape(len(flat), nk)
+    valid = ids < k
+    ids_c = np.where(valid, ids, 0)
+    hits = _circle_hits_box(flat[:, None, :], xy[ids_c], radii[ids_c]) & valid
+    allowed &= ~hits.any(axis=1)
+    # cost: ring and direction, plus the hidden line under the box, counted on a grid of
+    # the line's samples with a summed-area table
     cost = np.tile(base, k).astype(float)
+    covers = np.zeros(k * C, bool)      # the candidate covers part of the hidden line
     if len(line_pts):
-        line_tree = cKDTree(line_pts)
-        near = line_tree.query_ball_point(centers, half_diag + 0.05)
-        for j, lst in enumerate(near):
-            if lst:
-                p = line_pts[lst]
-                b = flat[j]
-                inside = (p[:, 0] >= b[0] - 0.05) & (p[:, 0] <= b[2] + 0.05) \
-                    & (p[:, 1] >= b[1] - 0.05) & (p[:, 1] <= b[3] + 0.05)
-                cost[j] += LINE_COST * line_step * inside.sum() + (10.0 if inside.any() else 0)
+        cell = 0.25
+        lo = np.minimum(line_pts.min(axis=0), flat[:, :2].min(axis=0)) - 1.0
+        hi = np.maximum(line_pts.max(axis=0), flat[:, 2:].max(axis=0)) + 1.0
+        shape = np.ceil((hi - lo) / cell).astype(int) + 2
+        grid = np.zeros((shape[1], shape[0]), np.int64)
+        gi = ((line_pts - lo) / cell).astype(int)
+        np.add.at(grid, (gi[:, 1], gi[:, 0]), 1)
+        sat = np.zeros((shape[1] + 1, shape[0] + 1), np.int64)
+        sat[1:, 1:] = grid.cumsum(0).cumsum(1)
+        bx0 = np.floor((flat[:, 0] - lo[0]) / cell).astype(int)
+        by0 = np.floor((flat[:, 1] - lo[1]) / cell).astype(int)
+        bx1 = np.floor((flat[:, 2] - lo[0]) / cell).astype(int) + 1
+        by1 = np.floor((flat[:, 3] - lo[1]) / cell).astype(int) + 1
+        count = sat[by1, bx1] - sat[by0, bx1] - sat[by1, bx0] + sat[by0, bx0]
+        covers = count > 0
+        cost += LINE_COST * line_step * count + np.where(covers, 10.0, 0.0)
     cost[~allowed] = np.inf
     cost = cost.reshape(k, C)
-    # overlaps between allowed candidates of different dots
+    # overlaps between allowed candidates of different dots, as CSR lists
     ok_idx = np.flatnonzero(allowed)
-    conflicts = [[] for _ in range(k * C)]
+    ca = cb = np.zeros(0, np.int64)
     if len(ok_idx) > 1:
         tree = cKDTree(centers[ok_idx])
         pairs = tree.query_pairs(2 * half_diag[ok_idx].max() + 1e-6, output_type="ndarray")
@@ -125,9 +137,11 @@ def place_labels(xy, sizes, radius, area, line_pts, line_step, marker_radius=Non
             A, B = flat[a], flat[b]
             hit = (owner[a] != owner[b]) & (A[:, 0] < B[:, 2]) & (B[:, 0] < A[:, 2]) \
                 & (A[:, 1] < B[:, 3]) & (B[:, 1] < A[:, 3])
-            for i, j in zip(a[hit], b[hit]):
-                conflicts[i].append(j)
-                conflicts[j].append(i)
+            ca, cb = np.concatenate([a[hit], b[hit]]), np.concatenate([b[hit], a[hit]])
+    order = np.argsort(ca, kind="stable")
+    ca, cb = ca[order], cb[order]
+    ptr = np.searchsorted(ca, np.arange(k * C + 1))
+    conflicts = [cb[ptr[j]:ptr[j + 1]] for j in range(k * C)]
     # greedy: fewest allowed candidates first
     n_ok = np.isfinite(cost).sum(axis=1)
     choice = np.full(k, -1)
@@ -139,14 +153,12 @@ def place_labels(xy, sizes, radius, area, line_pts, line_step, marker_radius=Non
         if old >= 0:
             j = i * C + old
             taken[j] = False
-            for o in conflicts[j]:
-                overlap[o] -= 1
+            overlap[conflicts[j]] -= 1
         choice[i] = c
         if c >= 0:
             j = i * C + c
             taken[j] = True
-            for o in conflicts[j]:
-                overlap[o] += 1
+            overlap[conflicts[j]] += 1
 
     for i in np.argsort(n_ok, kind="stable"):
         if n_ok[i] == 0:
@@ -194,8 +206,10 @@ def place_labels(xy, sizes, radius, area, line_pts, line_step, marker_radius=Non
                 break
     boxes = np.zeros((k, 4))
     placed = np.zeros(k, bool)
+    on_line = np.zeros(k, bool)
     for i in range(k):
         if choice[i] >= 0:
             boxes[i] = cand[i, choice[i]]
             placed[i] = overlap[i * C + choice[i]] == 0
-    return boxes, placed
+            on_line[i] = covers[i * C + choice[i]]
+    return boxes, placed, on_line

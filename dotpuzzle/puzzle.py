@@ -24,6 +24,7 @@ from .timing import Timings
 PT_MM = 25.4 / 72.0
 DIGIT_HEIGHT = 0.73      # height of Vera's digits, in ems
 MAX_DOTS = 2000
+DROP_SHARE = 0.15        # at most this share of the dots go to keep numbers off the line
 
 
 @dataclass(frozen=True)
@@ -176,17 +177,25 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
         q, idx = place_dots(path, k, min_gap, clear, features=feats_mm, step=0.25,
                             end_gap=marker + r + 0.3)
     with t("labels"):
-        for _round in range(4):
+        # a number with no room, or only room on the hidden line, loses its dot (up to
+        # ``DROP_SHARE`` of the dots for the latter), and the numbers are placed again
+        floor = max(10, int(math.ceil((1 - DROP_SHARE) * len(idx))))
+        for _round in range(6):
             xy = q[idx]
             sizes = np.array([[stringWidth(str(n), BOLD if n in (1, len(idx)) else REGULAR, fpt)
                                * PT_MM, label_h] for n in range(1, len(idx) + 1)])
             markers = {0: marker, len(idx) - 1: marker}
-            boxes, placed = place_labels(xy, sizes, r, lay.picture, q, 0.25, markers, seed)
-            bad = np.flatnonzero(~placed)
-            bad = bad[(bad != 0) & (bad != len(idx) - 1)]
+            boxes, placed, on_line = place_labels(xy, sizes, r, lay.picture, q, 0.25, markers,
+                                                  seed)
+            inner = np.zeros(len(idx), bool)
+            inner[1:-1] = True
+            bad = np.flatnonzero(~placed & inner)
+            room = len(idx) - floor - len(bad)
+            if room > 0:
+                bad = np.union1d(bad, np.flatnonzero(on_line & placed & inner)[:room])
             if len(bad) == 0 or len(idx) - len(bad) < 10:
                 break
-            idx = drop_dots(q, idx, bad, clear)  # numbers with no room: drop their dots
+            idx = drop_dots(q, idx, bad, clear)
     dev = fidelity(q, idx)
     colors = tuple(_color(n, len(idx), template) for n in range(1, len(idx) + 1))
     stats = {
