@@ -159,6 +159,28 @@ def parse_set_options(items) -> dict[str, str]:
     return out
 
 
+DOC_HEAD = """# Parameters
+
+Every value of the pipeline, as `dotpuzzle.Params` holds it. Override any with
+`--set NAME=VALUE` (repeatable) on every command, or `Params().replace_from_strings(...)` /
+`dataclasses.replace(Params(), ...)` in Python. An unknown name or a value outside the range is
+a usage error (exit 2). `lambda` may be spelled `lambda` or `lam`.
+
+Lengths are in pixels of the **working image** (the photo scaled to a long side of
+`--work-size`, 1024 by default), the scale the paper's defaults were chosen for.
+
+Units of the bilateral range sigma: the filter compares colours in CIELAB scaled by 2.55, so
+that L* spans 0..255 like the 8-bit images the paper filtered; `s_o` = 10 is a CIE76
+Delta E of about 3.9. FDoG thresholds `1 + tanh(H)` with `H` in L* (0..100) units: a pixel is
+an edge where H < 0 and 1 + tanh(H) < `tau` (Kang et al. 2007, eq. 10). `rho` is the DoG's
+surround weight (which Kang et al. 2007 call tau). The FDoG defaults (`sigma_c` 2.0, `tau`
+0.35) were tuned on BSDS500 val (docs/benchmarks.md).
+
+This table is generated: `python -m dotpuzzle.params`.
+
+"""
+
+
 def markdown_table() -> str:
     """docs/parameters.md: every parameter with its symbol, default and meaning."""
     lines = ["| stage | name | paper symbol | default | meaning |", "|---|---|---|---|---|"]
@@ -169,4 +191,5 @@ def markdown_table() -> str:
 
 
 if __name__ == "__main__":
-    print(markdown_table(), end="")
+    # python -m dotpuzzle.params > docs/parameters.md
+    print(DOC_HEAD + markdown_table(), end="")
