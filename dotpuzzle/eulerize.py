@@ -183,7 +183,7 @@ def _dijkstra_signed(adj, source, target):
             if o in done:
                 continue
             nd = dv + w()
-            if nd < dist.get(o, np.inf):
+            if nd < dist.get(o, np.inf) and np.isfinite(nd):
                 dist[o] = nd
                 prev[o] = (v, e)
                 heapq.heappush(heap, (nd, o))
@@ -213,7 +213,7 @@ def _greedy(graph, odd, lengths, params, free_ends, dup):
     done = np.zeros(len(odd), bool)
     left = len(odd)
     stop = 2 if free_ends else 0
-    direct = []
+    direct, live = [], []
     for k in order:
         if left <= stop:
             break
@@ -223,10 +223,15 @@ def _greedy(graph, odd, lengths, params, free_ends, dup):
         a, b = int(odd[i]), int(odd[j])
         d = float(np.hypot(*(graph.points[a] - graph.points[b])))
         if lw[k] > params.kappa * d and d < params.epsilon:
+            # a direct edge, with id -1 - index; a later path over it would duplicate it,
+            # and an edge with its duplicate is as good as none, so it then goes (its
+            # weight becomes infinite, a gone edge)
+            idx = len(direct)
             direct.append((a, b))
-            w = (lambda d=d: d)
-            adj[a].append((w, -1, b))
-            adj[b].append((w, -1, a))
+            live.append(True)
+            w = (lambda d=d, idx=idx: d if live[idx] else np.inf)
+            adj[a].append((w, -1 - idx, b))
+            adj[b].append((w, -1 - idx, a))
         else:
             p = _dijkstra_signed(adj, a, b)
             if p is None:
@@ -234,8 +239,11 @@ def _greedy(graph, odd, lengths, params, free_ends, dup):
             for e in p:
                 if e >= 0:
                     dup[e] ^= True
+                else:
+                    live[-1 - e] = False
         done[i] = done[j] = True
         left -= 2
+    direct = [pair for pair, alive in zip(direct, live) if alive]
     ends = [int(v) for v in odd[~done]]
     return direct, ends
 
@@ -324,5 +332,32 @@ def semi_eulerize(graph: Graph, params: Params = Params(), start=None, end=None)
         cand = np.flatnonzero(deg_out > 0)
         s = t = int(cand[np.argmin(graph.points[cand, 0] + graph.points[cand, 1])]) \
             if len(cand) else 0
+    out = _fix_parity(out, s, t)
     return Eulerized(graph=out, start=s, end=t, odd_vertices=odd_before,
                      removed_edges=int((~keep).sum()))
+
+
+def _fix_parity(g: Graph, s: int, t: int) -> Graph:
+    """A safety net: pair any odd vertex other than the ends along shortest paths.
+
+    Both methods leave none in theory; the greedy's shortest paths over negative weights are
+    an approximation (as the paper says), so this keeps the result valid whatever happens.
+    """
+    odd = set(int(v) for v in g.odd_vertices())
+    want = {s, t} if s != t else set()
+    extra = sorted(odd ^ want)
+    if not extra:
+        return g
+    m, edge_of = _csr(g, g.lengths)
+    _, pred = dijkstra(m, directed=False, indices=extra, return_predecessors=True)
+    left = set(range(len(extra)))
+    add = []
+    while len(left) >= 2:
+        a = min(left)
+        left.discard(a)
+        b = min(left, key=lambda k: np.hypot(*(g.points[extra[a]] - g.points[extra[k]])))
+        left.discard(b)
+        add += _path_edges(pred[a], extra[a], extra[b], edge_of)
+    return g.with_edges(u=g.u[add], v=g.v[add], polylines=[g.polylines[e] for e in add],
+                        levels=g.levels[add], aux=g.aux[add],
+                        dup_of=np.where(g.dup_of[add] >= 0, g.dup_of[add], add))
