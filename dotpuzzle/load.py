@@ -107,7 +107,11 @@ def _resize(img: Image.Image, size) -> Image.Image:
         img = img.convert("F")
     if img.mode in ("1", "P", "CMYK", "YCbCr", "LAB", "HSV", "PA"):
         img = img.convert("RGBA" if ("transparency" in img.info or img.mode == "PA") else "RGB")
-    return img.resize(size, Image.Resampling.LANCZOS, reducing_gap=3.0)
+    # far upscaled (a tiny image, an icon), each pixel stays a sharp-edged block: smooth
+    # interpolation would blur every contour away
+    up = size[0] / img.size[0]
+    how = Image.Resampling.NEAREST if up > 4 else Image.Resampling.LANCZOS
+    return img.resize(size, how, reducing_gap=3.0 if up < 1 else None)
 
 
 def load_photo(path, work_size: int = 1024) -> Photo:
