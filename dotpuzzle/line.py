@@ -26,9 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
-from skimage.measure import approximate_polygon
 
-from .curves import catmull_rom_bezier, flatten, polyline_length
+from .curves import catmull_rom_bezier, flatten, polyline_length, simplify
 from .fleury import Walk, end_directions
 from .graph import Graph, _arclength
 from .params import Params
@@ -292,7 +291,7 @@ def draw_line(graph: Graph, walk: Walk, level: int, params: Params = Params(),
             # from that direct curve, so hidden detail does not come back as wobbles
             via = graph.points[st[1]]
             if len(via) > 2:
-                via = approximate_polygon(via, params.aux_tolerance)
+                via = simplify(via, params.aux_tolerance)
             knots.extend(via[1:-1])
             k += 1
             continue
@@ -357,7 +356,7 @@ def draw_line(graph: Graph, walk: Walk, level: int, params: Params = Params(),
                 knots.append(np.asarray(course(e, fwd)[0], float))
         if base[e] in seen:
             # a duplicate: through its curvature-change points, each pushed sideways
-            ctrl = approximate_polygon(seg, params.duplicate_tolerance)
+            ctrl = simplify(seg, params.duplicate_tolerance)
             if len(ctrl) < 3 and polyline_length(seg) > 4 * KNOT_SPACING:
                 ctrl = _resample(seg, polyline_length(seg) / 3)
             if len(ctrl) > 2:

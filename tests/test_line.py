@@ -31,6 +31,20 @@ def test_catmull_rom_passes_through_points_and_bezier_matches(alpha):
     assert np.all(cos > 1 - 1e-9)
 
 
+def test_simplify_keeps_every_point_within_tolerance():
+    from dotpuzzle.curves import simplify
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        p = np.cumsum(rng.normal(0, 3, (80, 2)), axis=0)
+        for tol in (0.5, 2.0, 5.0):
+            s = simplify(p, tol)
+            assert np.array_equal(s[0], p[0]) and np.array_equal(s[-1], p[-1])
+            dense = flatten(np.stack([s[:-1], s[:-1], s[1:], s[1:]], axis=1), 0.05)
+            d = np.min(np.hypot(*(p[:, None] - dense[None]).transpose(2, 0, 1)), axis=1)
+            assert d.max() <= tol + 0.05
+            assert len(simplify(p, tol * 2)) <= len(s)
+
+
 def test_flatten_steps_are_short():
     bz = catmull_rom_bezier(np.array([[0, 0], [50, 80], [120, -10], [200, 40.0]]))
     pts = flatten(bz, 1.0)
