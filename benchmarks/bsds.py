@@ -53,8 +53,8 @@ def main(argv=None):
                 value = int(round(255 * (n + 1 - edges.levels[k]) / n))
                 draw.line([tuple(p) for p in pts], fill=value, width=1)
         else:
-            result = dp.draw_line(photo, params=params, level=n)
-            pts = photo.to_source(result.line.points)
+            line = dp.trace(photo, params).line(n)
+            pts = photo.to_source(line.points)
             draw.line([tuple(p) for p in pts], fill=255, width=1)
         img.save(os.path.join(out, os.path.splitext(name)[0] + ".png"))
     elapsed = time.perf_counter() - t0

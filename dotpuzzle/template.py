@@ -33,7 +33,7 @@ class Template:
     level: int | None = None
     title_font_pt: float = 24.0
     title_band: bool = False
-    instructions: str = "Join the dots in order, from 1 to the last number."
+    instructions: str = "Join the dots in order, from the circled 1 to the boxed last number."
     text_font_pt: float = 11.0
     name_date: bool = False
     page_numbers: bool = False
