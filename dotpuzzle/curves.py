@@ -101,17 +101,12 @@ def flatten(beziers, step=1.0):
         return np.zeros((0, 2))
     speed = 3 * np.linalg.norm(np.diff(bz, axis=1), axis=2).max(axis=1)
     counts = np.maximum(1, np.ceil(speed / step).astype(int))
-    out = [bz[0, :1, :]]
-    for seg, k in zip(bz, counts):
-        s = np.arange(1, k + 1) / k
-        out.append(_eval(seg, s))
-    return np.vstack(out)
-
-
-def _eval(seg, s):
-    s = s[:, None]
-    u = 1 - s
-    return u ** 3 * seg[0] + 3 * u * u * s * seg[1] + 3 * u * s * s * seg[2] + s ** 3 * seg[3]
+    # every sample of every segment at once: segment index and parameter s in (0, 1]
+    seg = np.repeat(np.arange(len(bz)), counts)
+    first = np.cumsum(counts) - counts
+    s = (np.arange(counts.sum()) - np.repeat(first, counts) + 1) / np.repeat(counts, counts)
+    pts = bezier_point(bz[seg], s)
+    return np.vstack([bz[0, :1, :], pts])
 
 
 def polyline_length(p) -> float:

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import rustworkx as rx
 
-from .graph import Graph, _direction
+from .graph import Graph
 
 
 @dataclass(frozen=True)
@@ -45,24 +45,9 @@ class Walk:
                          else graph.u[self.edges[-1]])
 
 
-def end_directions(graph: Graph, reach=8.0):
-    """o at both ends of every edge: unit vectors pointing away from the vertex, (E, 2, 2).
-
-    Each is the direction to the polyline's point ``reach`` px along (or half-way, for short
-    edges), the straight ends for an edge that comes back to its start.
-    """
-    out = np.zeros((graph.n_edges, 2, 2))
-    for e, p in enumerate(graph.polylines):
-        p = np.asarray(p, float)
-        if len(p) == 2:
-            d = p[1] - p[0]
-            n = np.hypot(*d)
-            if n > 0:
-                out[e, 0], out[e, 1] = d / n, -d / n
-            continue
-        out[e, 0] = _direction(p, True, reach)
-        out[e, 1] = _direction(p, False, reach)
-    return out
+def end_directions(graph: Graph):
+    """o at both ends of every edge (see :attr:`Graph.end_directions`)."""
+    return graph.end_directions
 
 
 def _best_matching(ends, o, leave_one):

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 from scipy.spatial import Delaunay, QhullError, cKDTree
@@ -62,9 +63,27 @@ class Graph:
     def n_edges(self) -> int:
         return len(self.u)
 
-    @property
+    @cached_property
     def lengths(self) -> np.ndarray:
+        """Arc length of every edge (computed once per graph)."""
         return np.array([_length(p) for p in self.polylines], dtype=float)
+
+    @cached_property
+    def end_directions(self) -> np.ndarray:
+        """o at both ends of every edge, (E, 2, 2): unit vectors pointing away from the vertex,
+        towards the polyline's point 8 px along (half-way on short edges)."""
+        out = np.zeros((self.n_edges, 2, 2))
+        for e, p in enumerate(self.polylines):
+            p = np.asarray(p, float)
+            if len(p) == 2:
+                d = p[1] - p[0]
+                n = np.hypot(*d)
+                if n > 0:
+                    out[e, 0], out[e, 1] = d / n, -d / n
+                continue
+            out[e, 0] = _direction(p, True, 8.0)
+            out[e, 1] = _direction(p, False, 8.0)
+        return out
 
     def degrees(self) -> np.ndarray:
         return (np.bincount(self.u, minlength=self.n_vertices)
