@@ -250,7 +250,8 @@ def flow_curves(tx, ty, sigma_m=3.0):
     return out
 
 
-def fdog_response(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, curves=None):
+def fdog_response(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, curves=None,
+                  truncate=3.0):
     """The FDoG response H of CLD eq. 9 (negative on the dark side of an edge).
 
     Parameters
@@ -263,10 +264,12 @@ def fdog_response(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, curves=
         DoG centre sigma, integration sigma, surround weight.
     curves : ndarray, optional
         :func:`flow_curves` of the flow, when already computed.
+    truncate : float
+        The DoG kernel's half-width in surround sigmas.
     """
     img = np.ascontiguousarray(lightness, dtype=np.float32)
     sigma_s = 1.6 * sigma_c
-    r = int(math.ceil(2.5 * sigma_s))      # beyond 2.5 sigma_s the DoG is below 1% of its peak
+    r = int(math.ceil(truncate * sigma_s))
     kernel = (_gauss(sigma_c, r) - rho * _gauss(sigma_s, r)).astype(np.float32)
     f = np.empty_like(img)
     _dog_across(img, tx, ty, kernel, f)
@@ -279,7 +282,8 @@ def fdog_response(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, curves=
     return hres.reshape(img.shape)
 
 
-def fdog_edges(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, tau=0.35, iterations=3):
+def fdog_edges(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, tau=0.35, iterations=3,
+               truncate=3.0):
     """Binary edge map M (True = edge) by iterated FDoG (CLD eq. 10 and section 3.3).
 
     Returns
@@ -294,7 +298,7 @@ def fdog_edges(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, tau=0.35, 
     edges = np.zeros(img.shape, dtype=bool)
     hres = None
     for _ in range(iterations):
-        hres = fdog_response(img, tx, ty, sigma_c, sigma_m, rho, curves)
+        hres = fdog_response(img, tx, ty, sigma_c, sigma_m, rho, curves, truncate)
         edges = (hres < 0) & (1.0 + np.tanh(hres) < tau)
         img = np.where(edges, np.float32(0.0), base)
     return edges, hres
