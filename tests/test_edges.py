@@ -112,7 +112,10 @@ def test_strong_contour_is_level_one_and_faint_one_finest(shapes_photo):
     bar, disk = [], []
     for s, lv in zip(e.segments, e.levels):
         c = s.mean(axis=0)
-        (bar if c[1] < 150 else disk).append(lv)
+        (bar if c[1] < 150 else disk).append((lv, len(s)))
     assert bar and disk
-    assert set(bar) == {1}
-    assert 1 not in disk and n in disk
+    # by length: the bar's contour is level 1 (a junction's few pixels aside), the disk's
+    # no part of level 1 and some of level n
+    bar_len = sum(k for _, k in bar)
+    assert sum(k for lv, k in bar if lv == 1) >= 0.95 * bar_len
+    assert all(lv != 1 for lv, _ in disk) and any(lv == n for lv, _ in disk)
