@@ -183,8 +183,9 @@ def eulerize_table(paths, runs):
 
 def path_table(paths, runs):
     print("## The path: splice (ours) against classic Fleury (paper) and Hierholzer\n")
-    print("| photo | method | edges | time (s) | mean turning angle (deg) |")
-    print("|---|---|---:|---:|---:|")
+    print("| photo | method | edges | time (s) | mean turn at all vertices (deg) | "
+          "at junctions (degree >= 3) |")
+    print("|---|---|---:|---:|---:|---:|")
     for name, path in paths.items():
         d = dp.trace(path)
         g, w = d.path.graph, d.path.walk
@@ -195,7 +196,7 @@ def path_table(paths, runs):
                 walk = eulerian_path(g, w.start, w.end, m)
                 ts.append(time.perf_counter() - t0)
             print(f"| {name} | {m} | {g.n_edges} | {med(ts):.3f} | "
-                  f"{mean_turning_angle(g, walk):.1f} |")
+                  f"{mean_turning_angle(g, walk):.1f} | {mean_turning_angle(g, walk, 3):.1f} |")
     print("\nScaling of the splice on random contour graphs:\n")
     print("| edges | splice (s) | classic (s) |")
     print("|---:|---:|---:|")

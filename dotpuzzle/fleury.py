@@ -293,8 +293,11 @@ def eulerian_path(graph: Graph, start: int, end: int, method: str = "splice") ->
     return walk
 
 
-def mean_turning_angle(graph: Graph, walk: Walk) -> float:
-    """Mean turn at the path's vertices in degrees (0 = straight on)."""
+def mean_turning_angle(graph: Graph, walk: Walk, min_degree: int = 1) -> float:
+    """Mean turn at the path's vertices in degrees (0 = straight on).
+
+    ``min_degree=3`` counts only the junctions, where the method has a choice to make.
+    """
     if len(walk.edges) < 2:
         return 0.0
     o = end_directions(graph)
@@ -302,4 +305,6 @@ def mean_turning_angle(graph: Graph, walk: Walk) -> float:
     arrive = o[e[:-1], np.where(f[:-1], 1, 0)]    # at the far end of the previous edge
     leave = o[e[1:], np.where(f[1:], 0, 1)]
     cosang = np.clip(-(arrive * leave).sum(axis=1), -1, 1)
-    return float(np.degrees(np.arccos(cosang)).mean())
+    at = walk.vertices(graph)[1:-1]
+    sel = graph.degrees()[at] >= min_degree
+    return float(np.degrees(np.arccos(cosang[sel])).mean()) if sel.any() else 0.0
