@@ -34,7 +34,7 @@ class Params:
     bilateral_truncate: float = _p(2.0, "", "bilateral kernel radius in domain sigmas", "edges", 1, 4)
     # -- edges: flow-based difference of Gaussians (Kang, Lee & Chui 2007/2009) --
     etf_radius: int = _p(5, "mu", "edge tangent flow kernel radius (px)", "edges", 1, 15)
-    etf_iterations: int = _p(2, "", "edge tangent flow refinement iterations", "edges", 0, 10)
+    etf_iterations: int = _p(3, "", "edge tangent flow refinement iterations", "edges", 0, 10)
     etf_eta: float = _p(1.0, "eta", "ETF magnitude weight steepness", "edges", 0, 10)
     sigma_c: float = _p(2.0, "sigma_c", "DoG centre sigma across the flow (px); sigma_s = 1.6 sigma_c",
                         "edges", 0.3, 5)
@@ -176,7 +176,7 @@ that L* spans 0..255 like the 8-bit images the paper filtered; `s_o` = 10 is a C
 Delta E of about 3.9. FDoG thresholds `1 + tanh(H)` with `H` in L* (0..100) units: a pixel is
 an edge where H < 0 and 1 + tanh(H) < `tau` (Kang et al. 2007, eq. 10). `rho` is the DoG's
 surround weight (which Kang et al. 2007 call tau). The FDoG defaults (`sigma_c` 2.0, `tau`
-0.35, `etf_iterations` 2, `dog_truncate` 3) were tuned on BSDS500 val (docs/benchmarks.md).
+0.35, `dog_truncate` 3) were tuned on BSDS500 val (docs/benchmarks.md).
 
 This table is generated: `python -m dotpuzzle.params`.
 

@@ -24,7 +24,7 @@ from .timing import Timings
 PT_MM = 25.4 / 72.0
 DIGIT_HEIGHT = 0.73      # height of Vera's digits, in ems
 MAX_DOTS = 2000
-DROP_SHARE = 0.15        # at most this share of the dots go to keep numbers off the line
+DROP_SHARE = 0.3         # at most this share of the dots go to keep numbers off the line
 
 
 @dataclass(frozen=True)
