@@ -192,18 +192,20 @@ def _flow_step(tx, ty, nxt):
 @njit(parallel=True, cache=True, nogil=True)
 def _follow(nxt, steps, out):
     n = out.shape[1]
+    cur = np.empty(n, np.int32)      # the current state of every curve, small enough to cache
     for way in range(2):
         for p in prange(n):
-            out[way * steps, p] = nxt[2 * p + way]
+            c = nxt[2 * p + way]
+            cur[p] = c
+            out[way * steps, p] = c >> 1 if c >= 0 else -1
         for s in range(1, steps):
             row = way * steps + s
             for p in prange(n):
-                c = out[row - 1, p]
-                out[row, p] = nxt[c] if c >= 0 else -1
-    for r in range(2 * steps):
-        for p in prange(n):
-            c = out[r, p]
-            out[r, p] = c // 2 if c >= 0 else -1
+                c = cur[p]
+                if c >= 0:
+                    c = nxt[c]
+                    cur[p] = c
+                out[row, p] = c >> 1 if c >= 0 else -1
 
 
 @njit(parallel=True, fastmath=True, cache=True, nogil=True)
@@ -227,7 +229,7 @@ def _gauss(sigma, r):
     return np.exp(-t * t / (2 * sigma * sigma)) / (math.sqrt(2 * math.pi) * sigma)
 
 
-def flow_curves(tx, ty, sigma_m=3.0):
+def flow_curves(tx, ty, sigma_m=3.0, out=None):
     """The flow curves through every pixel, as used by :func:`fdog_response`.
 
     Returns
@@ -245,7 +247,10 @@ def flow_curves(tx, ty, sigma_m=3.0):
     steps = int(math.ceil(3 * sigma_m))
     nxt = np.empty(2 * tx.size, dtype=np.int32)
     _flow_step(np.ascontiguousarray(tx), np.ascontiguousarray(ty), nxt)
-    out = np.empty((2 * steps, tx.size), dtype=np.int32)
+    # a fresh array of this size costs more in page faults than following the curves does,
+    # so callers filtering several levels pass one buffer in
+    if out is None or out.shape != (2 * steps, tx.size):
+        out = np.empty((2 * steps, tx.size), dtype=np.int32)
     _follow(nxt, steps, out)
     return out
 
@@ -283,8 +288,10 @@ def fdog_response(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, curves=
 
 
 def fdog_edges(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, tau=0.35, iterations=3,
-               truncate=3.0):
+               truncate=3.0, buffer=None):
     """Binary edge map M (True = edge) by iterated FDoG (CLD eq. 10 and section 3.3).
+
+    ``buffer``: an int32 array of shape (2 ceil(3 sigma_m), H W) to hold the flow curves.
 
     Returns
     -------
@@ -293,7 +300,7 @@ def fdog_edges(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, tau=0.35, 
         H of the last iteration.
     """
     base = np.ascontiguousarray(lightness, dtype=np.float32)
-    curves = flow_curves(tx, ty, sigma_m)
+    curves = flow_curves(tx, ty, sigma_m, buffer)
     img = base
     edges = np.zeros(img.shape, dtype=bool)
     hres = None
