@@ -99,8 +99,16 @@ def _match(graph, odd, lengths, params, free_ends):
     near = cKDTree(xy).query_pairs(params.epsilon, output_type="ndarray") if n > 1 \
         else np.zeros((0, 2), np.int64)
     ii, jj, ll = [], [], []
+    # keep the predecessor rows when they are small, for tracing the matched pairs' paths
+    keep_pred = n * graph.n_vertices <= 20_000_000
+    preds = {}
     for c0 in range(0, n, _CHUNK):
-        lo = dijkstra(m, directed=False, indices=odd[c0:c0 + _CHUNK])[:, odd]   # (c, n)
+        # searches stop at a radius that holds every vertex's nearest partners
+        dist, pred = dijkstra(m, directed=False, indices=odd[c0:c0 + _CHUNK],
+                              return_predecessors=True, limit=params.matching_radius)
+        if keep_pred:
+            preds.update({int(v): pred[r] for r, v in enumerate(odd[c0:c0 + _CHUNK])})
+        lo = dist[:, odd]   # (c, n)
         rows = np.arange(c0, c0 + len(lo))
         lo[rows - c0, rows] = np.inf
         if k > 0:
@@ -162,7 +170,7 @@ def _match(graph, odd, lengths, params, free_ends):
             if p in left and q in left and p != q:
                 pairs.append((int(odd[rest[p]]), int(odd[rest[q]]), False))
                 left -= {p, q}
-    return pairs, ends
+    return pairs, ends, preds
 
 
 def _dijkstra_signed(adj, source, target):
@@ -280,14 +288,18 @@ def semi_eulerize(graph: Graph, params: Params = Params(), start=None, end=None)
         if params.eulerize == "greedy":
             direct, ends = _greedy(graph, odd, lengths, params, free_ends, dup)
         else:
-            pairs, ends = _match(graph, odd, lengths, params, free_ends)
+            pairs, ends, preds = _match(graph, odd, lengths, params, free_ends)
             direct = [(a, b) for a, b, is_direct in pairs if is_direct]
             walks = [(a, b) for a, b, is_direct in pairs if not is_direct]
             m, edge_of = _csr(graph, lengths)
             by_source = {}
             for a, b in walks:
                 by_source.setdefault(a, []).append(b)
-            sources = np.array(sorted(by_source), np.int64)
+            sources = np.array(sorted(v for v in by_source if v not in preds), np.int64)
+            for a in sorted(v for v in by_source if v in preds):
+                for b in by_source[a]:
+                    for e in _path_edges(preds[a], a, b, edge_of):
+                        dup[e] ^= True
             for c in range(0, len(sources), _CHUNK):
                 _, pred = dijkstra(m, directed=False, indices=sources[c:c + _CHUNK],
                                    return_predecessors=True)

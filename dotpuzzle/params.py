@@ -78,6 +78,8 @@ class Params:
                                 0, 1000)
     matching_k: int = _p(10, "", "candidate partners per odd vertex in the sparse matching",
                          "path", 1, 200)
+    matching_radius: float = _p(600.0, "", "path-length radius of the matching's candidate search "
+                                "(px; pairs beyond it are joined nearest-first)", "path", 10, 1e9)
     fleury: str = _p("splice", "", "path search: splice (matched transitions, linear) or classic "
                      "(the paper's Fleury with bridge tests)", "path",
                      choices=("splice", "classic", "hierholzer"))

@@ -78,3 +78,26 @@ def test_bad_manifest_is_refused_with_rows(folder, tmp_path, capsys):
     assert rc == 2 and err.count("\n") == 1
     assert "'colour'" in err and "row 2, difficulty" in err and "row 3, photo" in err
     assert not (tmp_path / "o").exists()
+
+
+def test_ctrl_c_leaves_no_partial_file(folder, tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    out = tmp_path / "out"
+    photos = [str(folder / "cat.jpg"), str(folder / "astronaut.jpg")] * 3
+    p = subprocess.Popen([sys.executable, "-m", "dotpuzzle.cli", "batch", *photos, "-o", str(out),
+                          "--jobs", "2", "--work-size", "512"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.time() + 60
+    while time.time() < deadline and not (out.exists() and any(out.glob("*.pdf"))):
+        time.sleep(0.05)
+    os.killpg(p.pid, signal.SIGINT)                  # as Ctrl-C does: the whole group
+    p.communicate(timeout=60)
+    assert p.returncode != 0
+    leftovers = [f.name for f in out.iterdir() if f.name.endswith(".part")]
+    assert leftovers == []
+    for pdf in out.glob("*.pdf"):                    # whatever was written is complete
+        assert pdf.read_bytes().rstrip().endswith(b"%%EOF")
