@@ -154,8 +154,10 @@ def draw_key(c, p: Puzzle, title=None, page_number=None):
 
 def new_canvas(buf, size_mm, title, subject=""):
     from reportlab.pdfgen import canvas
+    register_fonts()
+    # the initial font is Vera too, so no unembedded Helvetica is referenced
     c = canvas.Canvas(buf, pagesize=(size_mm[0] * MM, size_mm[1] * MM), invariant=1,
-                      pageCompression=1)
+                      pageCompression=1, initialFontName=REGULAR, initialFontSize=10)
     c.setTitle(title)
     c.setAuthor("dotpuzzle")
     c.setSubject(subject or "Connect-the-dots puzzle with answer key")

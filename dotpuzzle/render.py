@@ -76,7 +76,10 @@ def line_pdf(panels, width, height, stroke_width=2.0, gap=0.0, title="") -> byte
     total_w = n * width + (n - 1) * gap
     k = min(0.75, 1500.0 / max(total_w, height))
     buf = io.BytesIO()
-    c = canvas.Canvas(buf, pagesize=(total_w * k, height * k), invariant=1, pageCompression=1)
+    from .fonts import REGULAR, register_fonts
+    register_fonts()
+    c = canvas.Canvas(buf, pagesize=(total_w * k, height * k), invariant=1, pageCompression=1,
+                      initialFontName=REGULAR, initialFontSize=10)
     c.setTitle(title or "continuous line")
     c.setCreator("dotpuzzle")
     c.setLineWidth(stroke_width * k)

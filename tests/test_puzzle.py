@@ -86,6 +86,11 @@ def test_pdf_pages_sizes_text_and_fonts(puzzle):
     found = {int(t) for run in runs for t in re.findall(r"\d+", run)}
     assert set(range(1, p.n_dots + 1)) <= found
     assert b"/FontFile2" in data                                     # TrueType, embedded
+    fonts = set()
+    for page in rd.pages:
+        for f in page["/Resources"]["/Font"].values():
+            fonts.add(f.get_object()["/BaseFont"])
+    assert fonts and all("Vera" in str(f) for f in fonts)           # no unembedded base font
     assert rd.metadata.title == p.title and rd.metadata.creator == "dotpuzzle"
     assert pdf_bytes(p) == data                                      # byte-identical
 
