@@ -11,11 +11,22 @@ from dotpuzzle.errors import InputError, UsageError
 from dotpuzzle.page import pdf_bytes
 from dotpuzzle.template import DIFFICULTY_DOTS, builtin_names, load_template, parse_template
 
+from conftest import SAMPLES
 
-@pytest.fixture(scope="module", params=["easy", "medium", "hard", "expert"])
-def puzzle(request, chelsea_drawing):
-    tpl = "adult" if request.param == "expert" else "classroom"
-    return dp.make_puzzle(chelsea_drawing, difficulty=request.param, template=tpl), request.param
+
+@pytest.fixture(scope="module")
+def motorcycle_drawing():
+    return dp.trace(dp.load_photo(SAMPLES / "motorcycle.jpg", work_size=640))
+
+
+@pytest.fixture(scope="module", params=[(photo, d) for photo in ("chelsea", "motorcycle")
+                                        for d in ("easy", "medium", "hard", "expert")],
+                ids=lambda p: f"{p[0]}-{p[1]}")
+def puzzle(request, chelsea_drawing, motorcycle_drawing):
+    photo, difficulty = request.param
+    drawing = chelsea_drawing if photo == "chelsea" else motorcycle_drawing
+    tpl = "adult" if difficulty == "expert" else "classroom"
+    return dp.make_puzzle(drawing, difficulty=difficulty, template=tpl), difficulty
 
 
 def _densify(p, step):
@@ -32,7 +43,7 @@ def test_contract_invariants(puzzle):
     xy, boxes, r = p.dots, p.labels, p.dot_radius_mm
     k = len(xy)
     lo, hi, _ = DIFFICULTY_DOTS[difficulty]
-    assert k >= min(lo, 20) and k <= hi
+    assert lo <= k <= hi                                            # in the difficulty's range
     # dots on the hidden line, in its order
     dense = _densify(p.path_mm, 0.1)
     tree = cKDTree(dense)
