@@ -263,15 +263,7 @@ def check_puzzle(p: Puzzle) -> dict:
     lab_dot = int(np.sum((cx - xy[None, :, 0]) ** 2 + (cy - xy[None, :, 1]) ** 2 < (r + 0.2) ** 2))
     d = np.hypot(*(xy[:, None, :] - xy[None, :, :]).transpose(2, 0, 1))
     np.fill_diagonal(d, np.inf)
-    amb = 0
-    for i in range(k - 1):
-        a, b = xy[i], xy[i + 1]
-        ab = b - a
-        L2 = max(float(ab @ ab), 1e-12)
-        tt = np.clip(((xy - a) @ ab) / L2, 0, 1)
-        dist = np.hypot(*(a + tt[:, None] * ab - xy).T)
-        dist[[i, i + 1]] = np.inf
-        amb += int(np.sum(dist < r))
+    amb = len(ambiguous_pairs(xy, r))
     (w, h), (ml, mt, mr, mb) = p.layout.size_mm, p.layout.margins_mm
     outside = int(np.sum((boxes[:, 0] < ml) | (boxes[:, 1] < mt) | (boxes[:, 2] > w - mr)
                          | (boxes[:, 3] > h - mb)))
