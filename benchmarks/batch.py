@@ -54,8 +54,8 @@ def main(argv=None):
         dt = time.perf_counter() - t0
         peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
         print(r.stderr.strip().splitlines()[-1] if r.stderr.strip() else "")
-        print(f"| photos | jobs | seconds | seconds per puzzle | peak memory of a process (MB) |")
-        print(f"|---:|---:|---:|---:|---:|")
+        print("| photos | jobs | seconds | seconds per puzzle | peak memory of a process (MB) |")
+        print("|---:|---:|---:|---:|---:|")
         print(f"| {a.count} | {a.jobs} | {dt:.1f} | {dt / a.count:.2f} | {peak:.0f} |")
 
 

@@ -7,7 +7,6 @@ temporary folder, and made into puzzles at the default working size. Prints a Ma
 """
 import argparse
 import os
-import resource
 import subprocess
 import sys
 import tempfile

@@ -96,7 +96,6 @@ def _point(text):
 
 def read_manifest(path, defaults: Job):
     """Jobs from a CSV manifest; every bad cell is reported with its row, before any work."""
-    from .api import check_level  # noqa: F401  (levels are checked below against the params)
     from .puzzle import MAX_DOTS
     from .template import DIFFICULTY_DOTS, load_template
 

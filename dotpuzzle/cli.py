@@ -6,7 +6,6 @@ behind); 1 an internal error, or for ``batch`` some puzzles that could not be ma
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -160,7 +159,7 @@ def _check_debug_dir(d):
     p = Path(d)
     if p.exists() and not p.is_dir():
         raise UsageError(f"--debug-dir {d}: exists and is not a folder")
-    if not p.exists() and not p.parent.is_dir() if str(p.parent) else False:
+    if not p.exists() and not p.resolve().parent.is_dir():
         raise UsageError(f"--debug-dir {d}: its parent folder does not exist")
 
 

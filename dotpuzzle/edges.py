@@ -118,16 +118,3 @@ def detect_edges(image, params: Params = Params(), timings: Timings | None = Non
         levels = classify(chains, maps, params.classify_share, params.classify_tolerance)
     return Edges(segments=tuple(chains), levels=levels, closed=closed, maps=maps,
                  shape=lab.shape[:2], filtered=tuple(filtered))
-
-
-def render_levels(edges: Edges, shape=None):
-    """The classified segments as a grayscale picture: level 1 black, finer levels lighter."""
-    h, w = edges.shape
-    out = np.full((h, w), 255, dtype=np.uint8)
-    n = edges.n_levels
-    shades = np.linspace(0, 170, n).astype(np.uint8) if n > 1 else np.array([0], np.uint8)
-    order = np.argsort(-edges.levels, kind="stable")  # draw fine levels first, coarse on top
-    for k in order:
-        s = edges.segments[k].astype(np.int64)
-        out[s[:, 1], s[:, 0]] = shades[edges.levels[k] - 1]
-    return out

@@ -371,7 +371,6 @@ def build_graph(segments, levels, closed=None, params: Params = Params(),
     for e, (a, b) in enumerate(base_uv):
         incident.setdefault(a, []).append((e, True))
         incident.setdefault(b, []).append((e, False))
-    vindex = {v: k for k, v in enumerate(vids)}
     cos_lim = math.cos(math.radians(params.beta_angle))
     have = {tuple(sorted(p)) for p in aux_pairs}
     for k in np.argsort(d, kind="stable"):

@@ -145,19 +145,16 @@ def place_labels(xy, sizes, radius, area, line_pts, line_step, marker_radius=Non
     # greedy: fewest allowed candidates first
     n_ok = np.isfinite(cost).sum(axis=1)
     choice = np.full(k, -1)
-    taken = np.zeros(k * C, bool)       # candidates of the current choices
     overlap = np.zeros(k * C, np.int64)  # how many current choices each candidate overlaps
 
     def choose(i, c):
         old = choice[i]
         if old >= 0:
             j = i * C + old
-            taken[j] = False
             overlap[conflicts[j]] -= 1
         choice[i] = c
         if c >= 0:
             j = i * C + c
-            taken[j] = True
             overlap[conflicts[j]] += 1
 
     for i in np.argsort(n_ok, kind="stable"):

@@ -10,7 +10,6 @@ from __future__ import annotations
 import io
 from datetime import datetime, timezone
 
-import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from .fonts import BOLD, REGULAR, font_path, register_fonts

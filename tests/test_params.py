@@ -16,7 +16,7 @@ def test_every_parameter_has_meaning_and_is_documented():
     import pathlib
     doc = pathlib.Path(__file__).parents[1] / "docs" / "parameters.md"
     text = doc.read_text() if doc.exists() else ""
-    for name, symbol, default, meaning, stage in Params.table():
+    for name, _symbol, _default, meaning, stage in Params.table():
         assert meaning and stage
         assert f"`{name}`" in text, f"{name} missing from docs/parameters.md"
 
