@@ -155,7 +155,8 @@ def puzzle_edges(k: int) -> int:
 
 def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = None,
                 difficulty: str | None = None, template=None, title: str | None = None,
-                page: str | None = None, seed: int = 0, gutters=(0.0, 0.0), span=None):
+                page: str | None = None, seed: int = 0, gutters=(0.0, 0.0), span=None,
+                orientation: str | None = None):
     """The connect-the-dots puzzle of a drawing.
 
     Parameters
@@ -171,6 +172,8 @@ def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = N
         Default: from the photo's file name.
     page : {'a4', 'letter'}, optional
     seed : int
+    orientation : {'auto', 'portrait', 'landscape'}, optional
+        Default the template's (auto: whichever shows the picture larger).
     span : (i0, i1), optional
         The stretch of the walk to draw (see :meth:`Drawing.puzzle_span`); by default from
         the first to the last edge the puzzle keeps.
@@ -192,7 +195,8 @@ def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = N
     t = Timings()
     line = drawing.line(level, seed, max_edges=puzzle_edges(k), span=span)
     pz = layout_puzzle(line, drawing.to_source, tpl, k, title, page, seed, gutters, t,
-                       frame=drawing.frame if span is not None else None)
+                       frame=drawing.frame if span is not None else None,
+                       orientation=orientation)
     drawing.timings.update({key: drawing.timings.get(key, 0.0) + v for key, v in t.items()})
     return pz
 

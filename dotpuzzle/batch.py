@@ -23,8 +23,8 @@ from pathlib import Path
 from .errors import DotpuzzleError, UsageError
 
 IMAGE_EXTS = {".jpg", ".jpeg", ".png", ".webp", ".tif", ".tiff", ".bmp", ".gif"}
-MANIFEST_COLUMNS = {"photo", "title", "level", "difficulty", "dots", "template", "page", "start",
-                    "end", "seed"}
+MANIFEST_COLUMNS = {"photo", "title", "level", "difficulty", "dots", "template", "page",
+                    "orientation", "start", "end", "seed"}
 LEVEL_DIFFICULTY = {1: "easy", 2: "medium", 3: "hard"}
 
 
@@ -40,6 +40,7 @@ class Job:
     dots: int | None = None
     template: str | None = None
     page: str | None = None
+    orientation: str | None = None
     start: tuple | None = None
     end: tuple | None = None
     seed: int = 0
@@ -138,6 +139,8 @@ def read_manifest(path, defaults: Job):
                 ("difficulty", str, lambda v: v in DIFFICULTY_DOTS,
                  "must be easy, medium, hard or expert"),
                 ("page", str, lambda v: v in ("a4", "letter"), "must be a4 or letter"),
+                ("orientation", str, lambda v: v in ("auto", "portrait", "landscape"),
+                 "must be auto, portrait or landscape"),
                 ("start", _point, lambda v: True, "must be X,Y"),
                 ("end", _point, lambda v: True, "must be X,Y"),
                 ("title", str, lambda v: True, ""),
@@ -223,7 +226,7 @@ def make_one(job: Job, outdir: str, force: bool) -> list:
         results = []
         for name, level, difficulty, title in plans:
             puzzle = api.make_puzzle(drawing, level, job.dots, difficulty, job.template, title,
-                                     job.page, job.seed, span=span)
+                                     job.page, job.seed, span=span, orientation=job.orientation)
             write_bytes(Path(outdir) / f"{name}.pdf", pdf_bytes(puzzle))
             stats = api.result_json(drawing, puzzle=puzzle)["stats"]
             write_text(Path(outdir) / f"{name}.json",
@@ -409,7 +412,8 @@ def run_batch(args):
     overrides = parse_set_options(args.set)
     Params().replace_from_strings(overrides)           # bad --set fails before the work
     defaults = Job(photo="", title=args.title, level=args.level, difficulty=args.difficulty,
-                   dots=args.dots, template=args.template, page=args.page, start=args.start,
+                   dots=args.dots, template=args.template, page=args.page,
+                   orientation=args.orientation, start=args.start,
                    end=args.end, seed=args.seed, work_size=args.work_size,
                    sets=tuple(args.set), levels=args.levels)
     jobs = [Job(**{**asdict(defaults), "photo": p}) for p in find_photos(args.inputs)]

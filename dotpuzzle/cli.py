@@ -67,6 +67,8 @@ def _make_opts(p):
     g.add_argument("--dots", type=int, metavar="K", help="number of dots")
     g.add_argument("--difficulty", choices=DIFFICULTIES)
     p.add_argument("--page", choices=("a4", "letter"))
+    p.add_argument("--orientation", choices=("auto", "portrait", "landscape"),
+                   help="page orientation (default: the template's, auto = the larger picture)")
     p.add_argument("--template", metavar="NAME|FILE", help="page template (default classroom)")
     p.add_argument("--title", metavar="TEXT", help="title (default: from the file name)")
 

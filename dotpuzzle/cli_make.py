@@ -54,7 +54,7 @@ def cmd_make(args):
     drawing = api.trace(args.photo, params, args.start, args.end, args.work_size,
                         keep_filtered=bool(args.debug_dir))
     puzzle = api.make_puzzle(drawing, args.level, args.dots, args.difficulty, template, title,
-                             args.page, args.seed)
+                             args.page, args.seed, orientation=args.orientation)
     t0 = time.perf_counter()
     save_pdf(puzzle, out)
     drawing.timings["pdf"] = time.perf_counter() - t0

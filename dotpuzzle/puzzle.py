@@ -63,9 +63,11 @@ class Puzzle:
 
 
 def page_layout(template: Template, page: str | None = None, gutter_left: float = 0.0,
-                gutter_right: float = 0.0) -> Layout:
+                gutter_right: float = 0.0, landscape: bool = False) -> Layout:
     """The page's regions; ``gutter_*`` widen the margins for binding (books)."""
     w, h = PAGES_MM[page or template.page]
+    if landscape:
+        w, h = h, w
     m = template.margin_mm
     left, right = m + gutter_left, m + gutter_right
     y = m
@@ -91,6 +93,22 @@ def page_layout(template: Template, page: str | None = None, gutter_left: float 
     return Layout(size_mm=(w, h), margins_mm=(left, m, right, m), title_baseline=title_baseline,
                   instructions_baseline=instr_baseline, name_date_baseline=nd,
                   picture=(left, y, w - right, bottom - 1.0), footer_baseline=footer)
+
+
+def _choose_layout(line, to_source, template, page, gutters, orientation, frame):
+    orientation = orientation or template.orientation
+    if orientation not in ("auto", "portrait", "landscape"):
+        raise UsageError(f"--orientation {orientation}: choose auto, portrait or landscape")
+    if orientation != "auto":
+        return page_layout(template, page, *gutters, landscape=orientation == "landscape")
+    inset = DIGIT_HEIGHT * template.label_font_pt * PT_MM + template.dot_radius_mm + 1.0
+    best = None
+    for landscape in (False, True):
+        lay = page_layout(template, page, *gutters, landscape=landscape)
+        _, scale = fit_line(line, to_source, lay.picture, inset, frame)
+        if best is None or scale > best[0] * 1.05:    # portrait unless clearly better
+            best = (scale, lay)
+    return best[1]
 
 
 def dot_count(difficulty=None, dots=None, template: Template | None = None) -> int:
@@ -137,7 +155,8 @@ def fit_line(line: Line, to_source, picture, inset, frame=None):
 
 def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str = "",
                   page: str | None = None, seed: int = 0, gutters=(0.0, 0.0),
-                  timings: Timings | None = None, frame=None) -> Puzzle:
+                  timings: Timings | None = None, frame=None,
+                  orientation: str | None = None) -> Puzzle:
     """Dots and numbers for ``line`` on a page.
 
     Parameters
@@ -158,10 +177,12 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
         Extra inner margin for a bound book's page.
     frame : (x0, y0, x1, y1), optional
         The photo-pixel box to fit to the page (default: the line's extent).
+    orientation : {'auto', 'portrait', 'landscape'}, optional
+        Default the template's; ``auto`` turns the page to whichever shows the picture larger.
     """
     t = timings if timings is not None else Timings()
     register_fonts()
-    lay = page_layout(template, page, *gutters)
+    lay = _choose_layout(line, to_source, template, page, gutters, orientation, frame)
     r = template.dot_radius_mm
     fpt = template.label_font_pt
     label_h = DIGIT_HEIGHT * fpt * PT_MM

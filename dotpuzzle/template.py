@@ -28,6 +28,7 @@ class Template:
     name: str = "classroom"
     description: str = ""
     page: str = "a4"
+    orientation: str = "auto"
     margin_mm: float = 12.0
     difficulty: str = "easy"
     level: int | None = None
@@ -43,6 +44,7 @@ class Template:
 
     @property
     def page_size_mm(self):
+        """(width, height) of the portrait page."""
         return PAGES_MM[self.page]
 
 
@@ -51,6 +53,8 @@ _FIELDS = {
     "name": ("name", str, lambda v: bool(v.strip()), "must be a non-empty string"),
     "description": ("description", str, lambda v: True, "must be a string"),
     "page": ("page", str, lambda v: v in PAGES_MM, "must be \"a4\" or \"letter\""),
+    "orientation": ("orientation", str, lambda v: v in ("auto", "portrait", "landscape"),
+                    "must be \"auto\", \"portrait\" or \"landscape\""),
     "margin_mm": ("margin_mm", float, lambda v: MIN_MARGIN_MM <= v <= 40,
                   f"must be a number of mm in [{MIN_MARGIN_MM}, 40] (0.25 in at least)"),
     "difficulty": ("difficulty", str, lambda v: v in DIFFICULTY_DOTS,

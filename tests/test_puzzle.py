@@ -106,10 +106,15 @@ def test_pdf_pages_sizes_text_and_fonts(puzzle):
     assert pdf_bytes(p) == data                                      # byte-identical
 
 
-def test_page_sizes_exact(chelsea_drawing):
-    a4 = dp.make_puzzle(chelsea_drawing, difficulty="easy", page="a4")
-    letter = dp.make_puzzle(chelsea_drawing, difficulty="easy", page="letter")
+def test_page_sizes_and_orientation(chelsea_drawing):
+    a4 = dp.make_puzzle(chelsea_drawing, difficulty="easy", page="a4", orientation="portrait")
+    letter = dp.make_puzzle(chelsea_drawing, difficulty="easy", page="letter",
+                            orientation="portrait")
     assert a4.layout.size_mm == (210.0, 297.0) and letter.layout.size_mm == (215.9, 279.4)
+    # the cat is wider than tall: auto turns the page, and the picture comes out larger
+    auto = dp.make_puzzle(chelsea_drawing, difficulty="easy", page="a4")
+    assert auto.layout.size_mm == (297.0, 210.0)
+    assert auto.stats["scale_mm_per_px"] > 1.1 * a4.stats["scale_mm_per_px"]
 
 
 def test_same_seed_same_puzzle(chelsea_drawing):
