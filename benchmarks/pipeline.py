@@ -264,7 +264,7 @@ def scaling_table(paths, sizes):
 
 def puzzle_table(paths, runs):
     from dotpuzzle.page import pdf_bytes
-    print("## Puzzles by difficulty (A4, classroom template; adult for expert)\n")
+    print("## Puzzles by difficulty (A4, orientation auto, classroom template; adult for expert)\n")
     print("| photo | difficulty | dots | fidelity p95 (mm) | labels clear of the line | "
           "overlaps | dots (s) | labels (s) | pdf (s) |")
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
