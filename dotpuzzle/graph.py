@@ -1,7 +1,7 @@
 """Stage 3, graph: classified segments into one connected contour graph (paper 4.3).
 
 1. Vertices at segment endpoints, merged when closer than ``merge_distance``, and at corners,
-   where a segment's polygon approximation turns by more than ``corner_angle``.
+   where a segment turns by more than ``corner_angle`` (measured between chords of a few px).
 2. V': every edge subdivided every ``h`` pixels. Delaunay triangulations T(V) and T(V') give
    candidate auxiliary edges weighted d (eq. 1) and alpha d (eq. 2); taken in ascending weight,
    a candidate becomes an auxiliary edge when its ends lie in different components.

@@ -58,7 +58,8 @@ class Params:
     # -- graph (4.3) --
     merge_distance: float = _p(3.0, "", "endpoints closer than this become one vertex (px)",
                                "graph", 0, 50)
-    corner_tolerance: float = _p(2.0, "", "polygon approximation tolerance for corners (px)",
+    corner_tolerance: float = _p(2.0, "", "scale of the corner test: turns are measured between "
+                                 "chords of 2 x this + 1 px (px)",
                                  "graph", 0.1, 20)
     corner_angle: float = _p(60.0, "", "turns sharper than this split a segment (degrees)",
                              "graph", 1, 180)
