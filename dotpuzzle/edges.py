@@ -106,7 +106,7 @@ def detect_edges(image, params: Params = Params(), timings: Timings | None = Non
                                        params.etf_eta)
             maps[i - 1], _ = fdog_edges(f[..., 0], tx, ty, params.sigma_c, params.sigma_m,
                                         params.rho, params.tau, params.fdog_iterations,
-                                        params.dog_truncate, buffer)
+                                        params.dog_truncate, buffer, params.tau_mode)
         if keep_filtered:
             from skimage.color import lab2rgb
             filtered.append(np.clip(lab2rgb(f), 0, 1).astype(np.float32))

@@ -288,10 +288,12 @@ def fdog_response(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, curves=
 
 
 def fdog_edges(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, tau=0.35, iterations=3,
-               truncate=3.0, buffer=None):
+               truncate=3.0, buffer=None, mode="tanh"):
     """Binary edge map M (True = edge) by iterated FDoG (CLD eq. 10 and section 3.3).
 
     ``buffer``: an int32 array of shape (2 ceil(3 sigma_m), H W) to hold the flow curves.
+    ``mode``: ``tanh`` thresholds 1 + tanh(H) (CLD eq. 10, H in L* units); ``minmax`` thresholds
+    H min-max normalised over the image, as some open implementations do.
 
     Returns
     -------
@@ -306,6 +308,11 @@ def fdog_edges(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, tau=0.35, 
     hres = None
     for _ in range(iterations):
         hres = fdog_response(img, tx, ty, sigma_c, sigma_m, rho, curves, truncate)
-        edges = (hres < 0) & (1.0 + np.tanh(hres) < tau)
+        if mode == "minmax":
+            # the other reading of the threshold: H min-max normalised to [0, 1] per image
+            lo, hi = float(hres.min()), float(hres.max())
+            edges = (hres - lo) / max(hi - lo, 1e-12) < tau
+        else:
+            edges = (hres < 0) & (1.0 + np.tanh(hres) < tau)
         img = np.where(edges, np.float32(0.0), base)
     return edges, hres

@@ -46,6 +46,9 @@ class Params:
                     0.0, 1.0)
     dog_truncate: float = _p(3.0, "", "half-width of the DoG kernel across the flow, in sigma_s",
                              "edges", 1.0, 5.0)
+    tau_mode: str = _p("tanh", "", "what tau thresholds: 1 + tanh(H) (tanh, CLD eq. 10) or H "
+                       "min-max normalised per image (minmax)", "edges",
+                       choices=("tanh", "minmax"))
     fdog_iterations: int = _p(3, "", "FDoG iterations per level (edges pasted back each time)",
                               "edges", 1, 10)
     min_segment_length: float = _p(12.0, "", "specks and spurs shorter than this are dropped (px)",
