@@ -96,8 +96,6 @@ def detect_edges(image, params: Params = Params(), timings: Timings | None = Non
     n = params.levels
     maps = np.zeros((n,) + lab.shape[:2], dtype=bool)
     filtered = []
-    steps = int(np.ceil(3 * params.sigma_m))
-    buffer = np.empty((2 * steps, lab.shape[0] * lab.shape[1]), np.int32)  # shared by the levels
     for i in range(1, n + 1):
         with t("bilateral"):
             f = edge_map(lab, params, i)
@@ -106,7 +104,7 @@ def detect_edges(image, params: Params = Params(), timings: Timings | None = Non
                                        params.etf_eta)
             maps[i - 1], _ = fdog_edges(f[..., 0], tx, ty, params.sigma_c, params.sigma_m,
                                         params.rho, params.tau, params.fdog_iterations,
-                                        params.dog_truncate, buffer, params.tau_mode)
+                                        params.dog_truncate, params.tau_mode)
         if keep_filtered:
             from skimage.color import lab2rgb
             filtered.append(np.clip(lab2rgb(f), 0, 1).astype(np.float32))

@@ -125,38 +125,38 @@ def edge_tangent_flow(gray, radius=5, iterations=3, eta=1.0):
     return tx, ty
 
 
-@njit(fastmath=True, inline="always")
-def _bilinear(img, x, y):
-    h, w = img.shape
-    if x < 0.0:
-        x = 0.0
-    if y < 0.0:
-        y = 0.0
-    if x > w - 1.001:
-        x = w - 1.001
-    if y > h - 1.001:
-        y = h - 1.001
-    x0 = int(x)
-    y0 = int(y)
-    fx = x - x0
-    fy = y - y0
-    return ((img[y0, x0] * (1 - fx) + img[y0, x0 + 1] * fx) * (1 - fy)
-            + (img[y0 + 1, x0] * (1 - fx) + img[y0 + 1, x0 + 1] * fx) * fy)
-
-
 @njit(parallel=True, fastmath=True, cache=True, nogil=True)
 def _dog_across(img, tx, ty, kernel, out):
+    # bilinear samples along the gradient direction, clamped to the image without branches
+    # and in float32, so that the inner loop vectorises with gathers
     h, w = img.shape
     r = kernel.shape[0] // 2
+    xmax = np.float32(w - 1.001)
+    ymax = np.float32(h - 1.001)
+    zero = np.float32(0.0)
     for yp in prange(h):
         y = np.int64(yp)
+        fy0 = np.float32(y)
         for x in range(w):
-            # gradient direction n = tangent rotated back
-            nx = ty[y, x]
+            nx = ty[y, x]           # gradient direction n = tangent rotated back
             ny = -tx[y, x]
-            acc = 0.0
+            fx0 = np.float32(x)
+            acc = np.float32(0.0)
             for k in range(-r, r + 1):
-                acc += kernel[k + r] * _bilinear(img, x + k * nx, y + k * ny)
+                kk = np.float32(k)
+                px = min(max(fx0 + kk * nx, zero), xmax)
+                py = min(max(fy0 + kk * ny, zero), ymax)
+                x0 = np.int64(px)
+                y0 = np.int64(py)
+                ax = px - np.float32(x0)
+                ay = py - np.float32(y0)
+                a = img[y0, x0]
+                b = img[y0, x0 + 1]
+                c = img[y0 + 1, x0]
+                d = img[y0 + 1, x0 + 1]
+                top = a + (b - a) * ax
+                bot = c + (d - c) * ax
+                acc += kernel[k + r] * (top + (bot - top) * ay)
             out[y, x] = acc
 
 
@@ -189,39 +189,36 @@ def _flow_step(tx, ty, nxt):
                         nxt[2 * p + way] = np.int32(2 * q + (1 if back else 0))
 
 
-@njit(parallel=True, cache=True, nogil=True)
-def _follow(nxt, steps, out):
-    n = out.shape[1]
-    cur = np.empty(n, np.int32)      # the current state of every curve, small enough to cache
+@njit(parallel=True, fastmath=True, cache=True, nogil=True)
+def _integrate_along(f, nxt, gauss, out):
+    """H(p) = sum_s G(s) F(c_p(s)) / sum_s G(s) along the flow curve through every pixel p.
+
+    All curves advance one step at a time together, so every step is a gather that runs in
+    parallel, and only the current state of each curve is kept (a table of all the curves'
+    pixels would be 2 S x H x W and cost more in page faults than in work).
+    """
+    n = f.shape[0]
+    steps = gauss.shape[0] - 1
+    acc = np.empty(n, np.float32)
+    wsum = np.empty(n, np.float32)
+    cur = np.empty(n, np.int32)
+    for p in prange(n):
+        acc[p] = gauss[0] * f[p]
+        wsum[p] = gauss[0]
     for way in range(2):
         for p in prange(n):
-            c = nxt[2 * p + way]
-            cur[p] = c
-            out[way * steps, p] = c >> 1 if c >= 0 else -1
-        for s in range(1, steps):
-            row = way * steps + s
+            cur[p] = nxt[2 * p + way]
+        for s in range(steps):
+            g = gauss[s + 1]
+            last = s == steps - 1
             for p in prange(n):
                 c = cur[p]
                 if c >= 0:
-                    c = nxt[c]
-                    cur[p] = c
-                out[row, p] = c >> 1 if c >= 0 else -1
-
-
-@njit(parallel=True, fastmath=True, cache=True, nogil=True)
-def _integrate_along(f, curves, gauss, out):
-    steps = curves.shape[0] // 2
-    n = f.shape[0]
+                    acc[p] += g * f[c >> 1]
+                    wsum[p] += g
+                    cur[p] = -1 if last else nxt[c]
     for p in prange(n):
-        acc = gauss[0] * f[p]
-        wsum = gauss[0]
-        for o in range(2 * steps):
-            q = curves[o, p]
-            if q >= 0:
-                g = gauss[o % steps + 1]
-                acc += g * f[q]
-                wsum += g
-        out[p] = acc / wsum
+        out[p] = acc[p] / wsum[p]
 
 
 def _gauss(sigma, r):
@@ -229,33 +226,14 @@ def _gauss(sigma, r):
     return np.exp(-t * t / (2 * sigma * sigma)) / (math.sqrt(2 * math.pi) * sigma)
 
 
-def flow_curves(tx, ty, sigma_m=3.0, out=None):
-    """The flow curves through every pixel, as used by :func:`fdog_response`.
-
-    Returns
-    -------
-    ndarray of int32, shape (2 S, H W)
-        Row s < S: the pixel (flat index) s+1 steps forwards along the flow; rows S.. the same
-        backwards; -1 where the curve has ended. S = ceil(3 sigma_m).
-
-    Notes
-    -----
-    Each step moves to the nearest pixel and follows that pixel's tangent, so a step from a
-    pixel is the same wherever the curve came from: one table of steps for the whole image,
-    followed by gathers that run in parallel, instead of a chain of dependent loads per pixel.
-    """
-    steps = int(math.ceil(3 * sigma_m))
+def flow_steps(tx, ty):
+    """The table of single steps along the flow (see :func:`_flow_step`)."""
     nxt = np.empty(2 * tx.size, dtype=np.int32)
     _flow_step(np.ascontiguousarray(tx), np.ascontiguousarray(ty), nxt)
-    # a fresh array of this size costs more in page faults than following the curves does,
-    # so callers filtering several levels pass one buffer in
-    if out is None or out.shape != (2 * steps, tx.size):
-        out = np.empty((2 * steps, tx.size), dtype=np.int32)
-    _follow(nxt, steps, out)
-    return out
+    return nxt
 
 
-def fdog_response(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, curves=None,
+def fdog_response(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, steps=None,
                   truncate=3.0):
     """The FDoG response H of CLD eq. 9 (negative on the dark side of an edge).
 
@@ -267,8 +245,8 @@ def fdog_response(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, curves=
         The edge tangent flow from :func:`edge_tangent_flow`.
     sigma_c, sigma_m, rho : float
         DoG centre sigma, integration sigma, surround weight.
-    curves : ndarray, optional
-        :func:`flow_curves` of the flow, when already computed.
+    steps : ndarray, optional
+        :func:`flow_steps` of the flow, when already computed.
     truncate : float
         The DoG kernel's half-width in surround sigmas.
     """
@@ -278,20 +256,19 @@ def fdog_response(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, curves=
     kernel = (_gauss(sigma_c, r) - rho * _gauss(sigma_s, r)).astype(np.float32)
     f = np.empty_like(img)
     _dog_across(img, tx, ty, kernel, f)
-    if curves is None:
-        curves = flow_curves(tx, ty, sigma_m)
-    s = np.arange(curves.shape[0] // 2 + 1, dtype=np.float64)
+    if steps is None:
+        steps = flow_steps(tx, ty)
+    s = np.arange(int(math.ceil(3 * sigma_m)) + 1, dtype=np.float64)
     gauss = np.exp(-s * s / (2 * sigma_m * sigma_m)).astype(np.float32)
     hres = np.empty(img.size, np.float32)
-    _integrate_along(f.ravel(), curves, gauss, hres)
+    _integrate_along(f.ravel(), steps, gauss, hres)
     return hres.reshape(img.shape)
 
 
 def fdog_edges(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, tau=0.35, iterations=3,
-               truncate=3.0, buffer=None, mode="tanh"):
+               truncate=3.0, mode="tanh"):
     """Binary edge map M (True = edge) by iterated FDoG (CLD eq. 10 and section 3.3).
 
-    ``buffer``: an int32 array of shape (2 ceil(3 sigma_m), H W) to hold the flow curves.
     ``mode``: ``tanh`` thresholds 1 + tanh(H) (CLD eq. 10, H in L* units); ``minmax`` thresholds
     H min-max normalised over the image, as some open implementations do.
 
@@ -302,12 +279,12 @@ def fdog_edges(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, tau=0.35, 
         H of the last iteration.
     """
     base = np.ascontiguousarray(lightness, dtype=np.float32)
-    curves = flow_curves(tx, ty, sigma_m, buffer)
+    steps = flow_steps(tx, ty)
     img = base
     edges = np.zeros(img.shape, dtype=bool)
     hres = None
     for _ in range(iterations):
-        hres = fdog_response(img, tx, ty, sigma_c, sigma_m, rho, curves, truncate)
+        hres = fdog_response(img, tx, ty, sigma_c, sigma_m, rho, steps, truncate)
         if mode == "minmax":
             # the other reading of the threshold: H min-max normalised to [0, 1] per image
             lo, hi = float(hres.min()), float(hres.max())
