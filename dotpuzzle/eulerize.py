@@ -295,16 +295,22 @@ def semi_eulerize(graph: Graph, params: Params = Params(), start=None, end=None)
             by_source = {}
             for a, b in walks:
                 by_source.setdefault(a, []).append(b)
-            sources = np.array(sorted(v for v in by_source if v not in preds), np.int64)
-            for a in sorted(v for v in by_source if v in preds):
+            # pairs within the candidate search's radius reuse its predecessors; the rest
+            # (those the nearest-first fallback paired) get a search of their own
+            far = {}
+            for a in sorted(by_source):
                 for b in by_source[a]:
-                    for e in _path_edges(preds[a], a, b, edge_of):
-                        dup[e] ^= True
+                    if a in preds and preds[a][b] >= 0:
+                        for e in _path_edges(preds[a], a, b, edge_of):
+                            dup[e] ^= True
+                    else:
+                        far.setdefault(a, []).append(b)
+            sources = np.array(sorted(far), np.int64)
             for c in range(0, len(sources), _CHUNK):
                 _, pred = dijkstra(m, directed=False, indices=sources[c:c + _CHUNK],
                                    return_predecessors=True)
                 for r, a in enumerate(sources[c:c + _CHUNK]):
-                    for b in by_source[int(a)]:
+                    for b in far[int(a)]:
                         for e in _path_edges(pred[r], int(a), b, edge_of):
                             dup[e] ^= True
     elif free_ends:

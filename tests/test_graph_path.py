@@ -210,3 +210,18 @@ def test_degenerate_inputs():
     assert corner_indices(ell, 2.0, 60) == [20]                       # an L's corner
     arc = 100 * np.stack([np.cos(np.linspace(0, 1, 80)), np.sin(np.linspace(0, 1, 80))], 1)
     assert corner_indices(arc, 2.0, 60) == []                         # a smooth arc has none
+
+
+def test_pairs_beyond_the_search_radius_still_get_their_paths():
+    # a ladder whose odd vertices are all further apart than the matching's search radius
+    pts, edges = [], []
+    for i in range(6):
+        pts += [[0, i * 30.0], [40, i * 30.0]]
+        edges.append((2 * i, 2 * i + 1))
+        if i:
+            edges += [(2 * i - 2, 2 * i), (2 * i - 1, 2 * i + 1)]
+    g = make_graph(pts, edges)
+    p = dataclasses.replace(Params(), matching_radius=10.0, short_duplicate=0.0, epsilon=0.0)
+    eu = semi_eulerize(g, p)
+    assert len(eu.graph.odd_vertices()) == 2
+    check_walk(eu.graph, eulerian_path(eu.graph, eu.start, eu.end), eu.start, eu.end)
