@@ -44,6 +44,19 @@ def test_draw_json_svg_and_determinism(small, tmp_path, capsys):
     assert rc == 0 and out.read_bytes() == first
 
 
+def test_draw_debug_pictures(small, tmp_path, capsys):
+    rc, err = run(["draw", small, "-o", tmp_path / "l.svg", "--work-size", 400,
+                   "--debug-dir", tmp_path / "dbg", "--start", "10,10", "--end", "400,250"], capsys)
+    assert rc == 0, err
+    names = set(os.listdir(tmp_path / "dbg"))
+    assert {"graph_a_vertices.png", "graph_c_T_V.png", "graph_d_T_Vp.png",
+            "graph_e_auxiliary.png", "graph_5a_odd_vertices.png", "graph_f_semi_eulerized.png",
+            "line_level2.png", "timings.json"} <= names
+    for n in names:
+        if n.endswith(".png"):
+            assert Image.open(tmp_path / "dbg" / n).size[0] > 0
+
+
 def test_draw_png_pdf_and_all_levels(small, tmp_path, capsys):
     for name in ("l.png", "l.pdf"):
         rc, err = run(["draw", small, "-o", tmp_path / name, "--work-size", 400,
