@@ -132,3 +132,19 @@ def test_console_script_refuses_a_non_image(tmp_path):
     r = subprocess.run([sys.executable, "-m", "dotpuzzle.cli", "--version"], capture_output=True,
                        text=True)
     assert r.returncode == 0 and r.stdout.startswith("dotpuzzle ")
+
+
+def test_custom_endpoints_are_honoured(small, tmp_path, capsys):
+    js = tmp_path / "a.json"
+    assert run(["draw", small, "-o", tmp_path / "a.svg", "--work-size", 400, "--json", js],
+               capsys)[0] == 0
+    segs = json.loads(js.read_text())["segments"]
+    longest = max(segs, key=lambda s: len(s["points"]))["points"]
+    p, q = longest[len(longest) // 3], longest[2 * len(longest) // 3]
+    assert run(["draw", small, "-o", tmp_path / "b.svg", "--work-size", 400, "--json", js,
+                "--start", f"{p[0]},{p[1]}", "--end", f"{q[0]},{q[1]}"], capsys)[0] == 0
+    j = json.loads(js.read_text())
+    # the line begins and ends on the graph points nearest the asked ones (within a pixel
+    # or two at this working size, where one working pixel is 1.1 photo pixels)
+    assert np.hypot(*(np.array(j["start"]) - p)) < 4
+    assert np.hypot(*(np.array(j["end"]) - q)) < 4
