@@ -38,7 +38,7 @@ class Params:
     etf_eta: float = _p(1.0, "eta", "ETF magnitude weight steepness", "edges", 0, 10)
     sigma_c: float = _p(2.0, "sigma_c", "DoG centre sigma across the flow (px); sigma_s = 1.6 sigma_c",
                         "edges", 0.3, 5)
-    sigma_m: float = _p(3.0, "sigma_m", "Gaussian sigma of the integration along the flow (px)",
+    sigma_m: float = _p(2.0, "sigma_m", "Gaussian sigma of the integration along the flow (px)",
                         "edges", 0.5, 10)
     rho: float = _p(0.99, "rho", "DoG surround weight (noise sensitivity; called tau in CLD 2007)",
                     "edges", 0.5, 1.0)
@@ -181,8 +181,8 @@ Units of the bilateral range sigma: the filter compares colours in CIELAB scaled
 that L* spans 0..255 like the 8-bit images the paper filtered; `s_o` = 10 is a CIE76
 Delta E of about 3.9. FDoG thresholds `1 + tanh(H)` with `H` in L* (0..100) units: a pixel is
 an edge where H < 0 and 1 + tanh(H) < `tau` (Kang et al. 2007, eq. 10). `rho` is the DoG's
-surround weight (which Kang et al. 2007 call tau). The FDoG defaults (`sigma_c` 2.0, `tau`
-0.35, `dog_truncate` 3) were tuned on BSDS500 val (docs/benchmarks.md).
+surround weight (which Kang et al. 2007 call tau). The FDoG defaults (`sigma_c` 2.0, `sigma_m` 2.0,
+`tau` 0.35, `dog_truncate` 3) were tuned on BSDS500 val (docs/benchmarks.md).
 
 This table is generated: `python -m dotpuzzle.params`.
 
