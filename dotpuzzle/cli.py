@@ -136,6 +136,9 @@ def _params(args):
 
 def check_output(path, inputs=(), exts=None, what="-o"):
     """Refuse an output path that cannot be written or would replace an input."""
+    from .output import _is_stream
+    if _is_stream(path):
+        return                      # /dev/stdout, a pipe: written to as a stream
     p = Path(path)
     if exts and p.suffix.lower() not in exts:
         raise UsageError(f"{what} {path}: the file must end in {' or '.join(exts)}")

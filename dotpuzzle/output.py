@@ -7,14 +7,41 @@ from __future__ import annotations
 
 import contextlib
 import os
+import stat
 import tempfile
 from pathlib import Path
 
 
+def _is_stream(path) -> bool:
+    """A character device, pipe or socket (``/dev/stdout``, a FIFO): written to directly."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return False
+    return stat.S_ISCHR(mode) or stat.S_ISFIFO(mode) or stat.S_ISSOCK(mode)
+
+
 @contextlib.contextmanager
 def atomic_path(path):
-    """Yield a temporary path in ``path``'s folder; on success rename it over ``path``."""
-    path = Path(path)
+    """Yield a temporary path in ``path``'s folder; on success rename it over ``path``.
+
+    A symbolic link is followed, so the file it points to is replaced, not the link; a
+    stream (``/dev/stdout``, a pipe) cannot be renamed over and is written to directly.
+    """
+    if _is_stream(path):
+        tmp_dir = tempfile.mkdtemp(prefix="dotpuzzle-")
+        tmp = Path(tmp_dir) / "stream"
+        try:
+            yield tmp
+            with open(tmp, "rb") as src, open(path, "wb") as dst:
+                dst.write(src.read())
+        finally:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+            with contextlib.suppress(OSError):
+                os.rmdir(tmp_dir)
+        return
+    path = Path(os.path.realpath(path))
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent or ".")
     os.close(fd)
     try:

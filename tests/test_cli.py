@@ -148,3 +148,25 @@ def test_custom_endpoints_are_honoured(small, tmp_path, capsys):
     # or two at this working size, where one working pixel is 1.1 photo pixels)
     assert np.hypot(*(np.array(j["start"]) - p)) < 4
     assert np.hypot(*(np.array(j["end"]) - q)) < 4
+
+
+def test_outputs_through_links_and_streams(small, tmp_path, capsys):
+    real = tmp_path / "real.svg"
+    real.write_text("old")
+    link = tmp_path / "link.svg"
+    link.symlink_to(real)
+    rc, err = run(["draw", small, "-o", link, "--work-size", 400], capsys)
+    assert rc == 0, err
+    assert link.is_symlink() and "<path" in real.read_text()     # the link kept, its file new
+    fifo = tmp_path / "pipe.json"
+    os.mkfifo(fifo)
+    import threading
+    got = {}
+    reader = threading.Thread(target=lambda: got.setdefault("text", open(fifo).read()))
+    reader.start()
+    rc, err = run(["draw", small, "-o", tmp_path / "x.svg", "--work-size", 400, "--json", fifo],
+                  capsys)
+    reader.join(timeout=60)
+    assert rc == 0, err
+    assert json.loads(got["text"])["version"] == 1 and fifo.exists()
+    assert not any(f.name.endswith(".part") for f in tmp_path.iterdir())
