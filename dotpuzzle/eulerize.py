@@ -90,9 +90,11 @@ def _path_edges(pred_row, source, target, edge_of):
     return out
 
 
-def _match(graph, odd, lengths, params, free_ends):
-    """Pairs of odd vertices, and for each whether a direct edge joins it, by the matching."""
-    m, _ = _csr(graph, lengths)
+def _match(graph, m, odd, params, free_ends):
+    """Pairs of odd vertices, and for each whether a direct edge joins it, by the matching.
+
+    ``m`` is the graph's adjacency from :func:`_csr`.
+    """
     n = len(odd)
     k = min(params.matching_k, n - 1)
     xy = graph.points[odd]
@@ -288,10 +290,10 @@ def semi_eulerize(graph: Graph, params: Params = Params(), start=None, end=None)
         if params.eulerize == "greedy":
             direct, ends = _greedy(graph, odd, lengths, params, free_ends, dup)
         else:
-            pairs, ends, preds = _match(graph, odd, lengths, params, free_ends)
+            m, edge_of = _csr(graph, lengths)
+            pairs, ends, preds = _match(graph, m, odd, params, free_ends)
             direct = [(a, b) for a, b, is_direct in pairs if is_direct]
             walks = [(a, b) for a, b, is_direct in pairs if not is_direct]
-            m, edge_of = _csr(graph, lengths)
             by_source = {}
             for a, b in walks:
                 by_source.setdefault(a, []).append(b)

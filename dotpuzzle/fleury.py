@@ -45,11 +45,6 @@ class Walk:
                          else graph.u[self.edges[-1]])
 
 
-def end_directions(graph: Graph):
-    """o at both ends of every edge (see :attr:`Graph.end_directions`)."""
-    return graph.end_directions
-
-
 def _best_matching(ends, o, leave_one):
     """Minimum-weight (perfect, or leaving one out) matching of edge ends by o_i . o_j."""
     n = len(ends)
@@ -278,7 +273,7 @@ def eulerian_path(graph: Graph, start: int, end: int, method: str = "splice") ->
     -------
     Walk
     """
-    o = end_directions(graph).reshape(-1, 2)   # o[end id]
+    o = graph.end_directions.reshape(-1, 2)   # o[end id]
     if graph.n_edges == 0:
         return Walk(np.zeros(0, np.int64), np.zeros(0, bool), start, end)
     if method == "splice":
@@ -300,7 +295,7 @@ def mean_turning_angle(graph: Graph, walk: Walk, min_degree: int = 1) -> float:
     """
     if len(walk.edges) < 2:
         return 0.0
-    o = end_directions(graph)
+    o = graph.end_directions
     e, f = walk.edges, walk.forward
     arrive = o[e[:-1], np.where(f[:-1], 1, 0)]    # at the far end of the previous edge
     leave = o[e[1:], np.where(f[1:], 0, 1)]

@@ -28,7 +28,7 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
 from .curves import catmull_rom_bezier, flatten, polyline_length, simplify
-from .fleury import Walk, end_directions
+from .fleury import Walk
 from .graph import Graph, _arclength
 from .params import Params
 
@@ -246,7 +246,7 @@ def draw_line(graph: Graph, walk: Walk, level: int, params: Params = Params(),
                     int(verts[i1 + 1]))
     steps = level_of_detail(graph, walk, level, keep)
     lengths = graph.lengths
-    o_end = end_directions(graph)
+    o_end = graph.end_directions
     base = np.where(graph.dup_of >= 0, graph.dup_of, np.arange(graph.n_edges))
 
     def course(e, fwd):

@@ -53,6 +53,17 @@ def make_graph(points, edges):
                  dup_of=np.full(len(u), -1))
 
 
+def ladder(rungs=6):
+    """Two rails 40 apart, rungs every 30: the inner rail vertices have degree 3."""
+    pts, edges = [], []
+    for i in range(rungs):
+        pts += [[0, i * 30.0], [40, i * 30.0]]
+        edges.append((2 * i, 2 * i + 1))
+        if i:
+            edges += [(2 * i - 2, 2 * i), (2 * i - 1, 2 * i + 1)]
+    return make_graph(pts, edges)
+
+
 coord = st.floats(0, 200, allow_nan=False, allow_infinity=False)
 
 
@@ -138,13 +149,7 @@ def test_star_pairs_the_two_shortest_arms(method):
 
 def test_matching_beats_greedy_on_a_ladder():
     # a ladder: greedy pairs rung ends by nearest first; the optimum is never worse
-    pts, edges = [], []
-    for i in range(6):
-        pts += [[0, i * 30.0], [40, i * 30.0]]
-        edges.append((2 * i, 2 * i + 1))
-        if i:
-            edges += [(2 * i - 2, 2 * i), (2 * i - 1, 2 * i + 1)]
-    g = make_graph(pts, edges)
+    g = ladder()
     out = {}
     for m in ("matching", "greedy"):
         p = dataclasses.replace(Params(), eulerize=m, short_duplicate=0.0, epsilon=0.0)
@@ -214,13 +219,7 @@ def test_degenerate_inputs():
 
 def test_pairs_beyond_the_search_radius_still_get_their_paths():
     # a ladder whose odd vertices are all further apart than the matching's search radius
-    pts, edges = [], []
-    for i in range(6):
-        pts += [[0, i * 30.0], [40, i * 30.0]]
-        edges.append((2 * i, 2 * i + 1))
-        if i:
-            edges += [(2 * i - 2, 2 * i), (2 * i - 1, 2 * i + 1)]
-    g = make_graph(pts, edges)
+    g = ladder()
     p = dataclasses.replace(Params(), matching_radius=10.0, short_duplicate=0.0, epsilon=0.0)
     eu = semi_eulerize(g, p)
     assert len(eu.graph.odd_vertices()) == 2
