@@ -12,15 +12,34 @@ The pipeline, one module per stage, in the paper's order::
 """
 __version__ = "0.1.0"
 
-from .api import Drawing, make_puzzle, result_json, save_json, trace
-from .edges import Edges, detect_edges
-from .errors import DotpuzzleError, InputError, UsageError
-from .line import Line
-from .load import Photo, load_photo, photo_from_array
-from .page import save_pdf, save_png, save_svg
-from .params import Params
-from .puzzle import Puzzle
-from .template import Template, load_template
+# Names are imported on first use (PEP 562), as scikit-image does: the CLI then starts
+# its work before scipy and reportlab are loaded, and loads them in the background.
+_LAZY = {
+    "api": ("Drawing", "make_puzzle", "result_json", "save_json", "trace"),
+    "edges": ("Edges", "detect_edges"),
+    "errors": ("DotpuzzleError", "InputError", "UsageError"),
+    "line": ("Line",),
+    "load": ("Photo", "load_photo", "photo_from_array"),
+    "page": ("save_pdf", "save_png", "save_svg"),
+    "params": ("Params",),
+    "puzzle": ("Puzzle",),
+    "template": ("Template", "load_template"),
+}
+_WHERE = {name: module for module, names in _LAZY.items() for name in names}
+
+
+def __getattr__(name):
+    if name in _WHERE:
+        import importlib
+        value = getattr(importlib.import_module("." + _WHERE[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'dotpuzzle' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_WHERE))
+
 
 __all__ = ["Params", "Photo", "load_photo", "photo_from_array", "Edges", "detect_edges",
            "Drawing", "trace", "Line", "Puzzle", "make_puzzle", "Template", "load_template",

@@ -74,13 +74,13 @@ def _pass(src, dst, spatial, inv_two_sr2, vertical):
             dst[2, y, x] = a2[x] / ws[x]
 
 
-def bilateral_separable(image, sigma_domain, sigma_range, iterations=1, truncate=2.0):
-    """Iterated separable bilateral filter of a 3-channel image.
+def bilateral_planar(planes, sigma_domain, sigma_range, iterations=1, truncate=2.0):
+    """Iterated separable bilateral filter of a planar 3-channel image.
 
     Parameters
     ----------
-    image : ndarray, shape (H, W, 3)
-        Colours in the units of ``sigma_range`` (CIELAB for the pipeline).
+    planes : ndarray, shape (3, H, W)
+        Colours in the units of ``sigma_range`` (CIELAB for the pipeline), one plane each.
     sigma_domain : float
         Spatial Gaussian sigma in pixels, sigma_f(i) of section 4.1.
     sigma_range : float
@@ -92,9 +92,9 @@ def bilateral_separable(image, sigma_domain, sigma_range, iterations=1, truncate
 
     Returns
     -------
-    ndarray of float32, shape (H, W, 3)
+    ndarray of float32, shape (3, H, W)
     """
-    a = np.ascontiguousarray(np.moveaxis(np.asarray(image, dtype=np.float32), 2, 0))
+    a = np.array(planes, dtype=np.float32, order="C")  # a copy: the passes ping-pong in place
     r = max(1, int(math.ceil(truncate * sigma_domain)))
     k = np.arange(-r, r + 1, dtype=np.float32)
     spatial = np.exp(-(k * k) / (2.0 * sigma_domain ** 2)).astype(np.float32)
@@ -104,4 +104,11 @@ def bilateral_separable(image, sigma_domain, sigma_range, iterations=1, truncate
     for _ in range(iterations):
         _pass(a, b, spatial, inv, False)
         _pass(b, a, spatial, inv, True)
-    return np.ascontiguousarray(np.moveaxis(a, 0, 2))
+    return a
+
+
+def bilateral_separable(image, sigma_domain, sigma_range, iterations=1, truncate=2.0):
+    """:func:`bilateral_planar` of an (H, W, 3) image, returned as (H, W, 3) float32."""
+    planes = np.moveaxis(np.asarray(image, dtype=np.float32), 2, 0)
+    out = bilateral_planar(planes, sigma_domain, sigma_range, iterations, truncate)
+    return np.ascontiguousarray(np.moveaxis(out, 0, 2))

@@ -271,7 +271,15 @@ def main(argv=None):
 
 
 def entry():
-    sys.exit(main())
+    code = main()
+    # Every output is complete and renamed into place by now. Tearing the interpreter down
+    # (numba's and LLVM's objects, scipy's modules) would add 0.2-0.3 s to each command.
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except BrokenPipeError:
+        code = code or 1
+    os._exit(code)
 
 
 if __name__ == "__main__":

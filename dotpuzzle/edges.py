@@ -2,7 +2,7 @@
 
 F_1..F_n are the photo under the iterated bilateral filter with sigma_f(i) = r_o + (n-i) r_dec
 and sigma_g(i) = s_o + (n-i) s_dec; M_1..M_n their iterated FDoG edge maps; S is M_n thinned
-and traced into chains, each then classified into L_1..L_n.
+(Guo-Hall, as scikit-image's ``thin``) and traced into chains, each classified into L_1..L_n.
 
 Colour space: the filter works in CIELAB scaled by 2.55, so that L* spans 0..255 like the 8-bit
 images the paper filtered; sigma_g is a CIE76 Delta E in those units (sigma_g = 10 is a Delta E
@@ -13,13 +13,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from skimage.color import rgb2lab
-from skimage.morphology import thin
 
-from .bilateral import bilateral_separable
+from .bilateral import bilateral_planar
 from .classify import classify
 from .fdog import edge_tangent_flow, fdog_edges
+from .lab import rgb_to_lab_planes
 from .params import Params
+from .thin import thin
 from .timing import Timings
 from .chains import chain_length, prune_and_join, trace_chains
 
@@ -64,12 +64,10 @@ def level_sigmas(params: Params, i: int):
     return params.r_o + (n - i) * params.r_dec, params.s_o + (n - i) * params.s_dec
 
 
-def edge_map(lab, params: Params, i: int):
-    """F_i and M_i for level i from a CIELAB image (L* 0..100)."""
+def edge_map(planes, params: Params, i: int):
+    """F_i of level i from planar CIELAB x 2.55 (see :data:`LAB_SCALE`), planar, same units."""
     sf, sg = level_sigmas(params, i)
-    f = bilateral_separable(lab * LAB_SCALE, sf, sg, params.bilateral_iterations,
-                            params.bilateral_truncate) / LAB_SCALE
-    return f
+    return bilateral_planar(planes, sf, sg, params.bilateral_iterations, params.bilateral_truncate)
 
 
 def detect_edges(image, params: Params = Params(), timings: Timings | None = None,
@@ -92,22 +90,24 @@ def detect_edges(image, params: Params = Params(), timings: Timings | None = Non
     """
     t = timings if timings is not None else Timings()
     with t("bilateral"):
-        lab = rgb2lab(np.asarray(image, dtype=np.float32)).astype(np.float32)
+        planes = rgb_to_lab_planes(image, LAB_SCALE)
     n = params.levels
-    maps = np.zeros((n,) + lab.shape[:2], dtype=bool)
+    maps = np.zeros((n,) + planes.shape[1:], dtype=bool)
     filtered = []
     for i in range(1, n + 1):
         with t("bilateral"):
-            f = edge_map(lab, params, i)
+            f = edge_map(planes, params, i)
+            lightness = f[0] / LAB_SCALE                  # L* in 0..100, contiguous
         with t("fdog"):
-            tx, ty = edge_tangent_flow(f[..., 0], params.etf_radius, params.etf_iterations,
+            tx, ty = edge_tangent_flow(lightness, params.etf_radius, params.etf_iterations,
                                        params.etf_eta)
-            maps[i - 1], _ = fdog_edges(f[..., 0], tx, ty, params.sigma_c, params.sigma_m,
+            maps[i - 1], _ = fdog_edges(lightness, tx, ty, params.sigma_c, params.sigma_m,
                                         params.rho, params.tau, params.fdog_iterations,
                                         params.dog_truncate, params.tau_mode)
         if keep_filtered:
             from skimage.color import lab2rgb
-            filtered.append(np.clip(lab2rgb(f), 0, 1).astype(np.float32))
+            rgb = lab2rgb(np.moveaxis(f, 0, 2) / LAB_SCALE)
+            filtered.append(np.clip(rgb, 0, 1).astype(np.float32))
     with t("thinning"):
         skel = thin(maps[-1])
         chains, closed = trace_chains(skel)
@@ -115,4 +115,4 @@ def detect_edges(image, params: Params = Params(), timings: Timings | None = Non
     with t("classification"):
         levels = classify(chains, maps, params.classify_share, params.classify_tolerance)
     return Edges(segments=tuple(chains), levels=levels, closed=closed, maps=maps,
-                 shape=lab.shape[:2], filtered=tuple(filtered))
+                 shape=planes.shape[1:], filtered=tuple(filtered))

@@ -280,6 +280,9 @@ def fdog_edges(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, tau=0.35, 
     """
     base = np.ascontiguousarray(lightness, dtype=np.float32)
     steps = flow_steps(tx, ty)
+    # H < 0 and 1 + tanh(H) < tau is H < atanh(tau - 1) (for tau >= 1 just H < 0): one
+    # comparison instead of a tanh per pixel
+    limit = -math.inf if tau <= 0 else (math.atanh(tau - 1.0) if tau < 1 else 0.0)
     img = base
     edges = np.zeros(img.shape, dtype=bool)
     hres = None
@@ -290,6 +293,6 @@ def fdog_edges(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, tau=0.35, 
             lo, hi = float(hres.min()), float(hres.max())
             edges = (hres - lo) / max(hi - lo, 1e-12) < tau
         else:
-            edges = (hres < 0) & (1.0 + np.tanh(hres) < tau)
+            edges = hres < limit
         img = np.where(edges, np.float32(0.0), base)
     return edges, hres

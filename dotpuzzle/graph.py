@@ -19,6 +19,8 @@ from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
 from scipy.spatial import Delaunay, QhullError, cKDTree
 
 from .params import Params
@@ -66,7 +68,7 @@ class Graph:
     @cached_property
     def lengths(self) -> np.ndarray:
         """Arc length of every edge (computed once per graph)."""
-        return np.array([_length(p) for p in self.polylines], dtype=float)
+        return polyline_lengths(self.polylines)
 
     @cached_property
     def end_directions(self) -> np.ndarray:
@@ -107,6 +109,18 @@ class Graph:
         )
 
 
+def polyline_lengths(polys) -> np.ndarray:
+    """Arc length of each polyline, in one array pass."""
+    sizes = np.array([len(p) for p in polys], np.int64)
+    if sizes.sum() < 2:
+        return np.zeros(len(sizes))
+    pts = np.concatenate([np.asarray(p, float).reshape(-1, 2) for p in polys])
+    owner = np.repeat(np.arange(len(sizes)), sizes)
+    step = np.hypot(*np.diff(pts, axis=0).T)
+    inside = owner[1:] == owner[:-1]                   # steps between two polylines count 0
+    return np.bincount(owner[1:][inside], weights=step[inside], minlength=len(sizes))
+
+
 def _length(p) -> float:
     p = np.asarray(p, float)
     return float(np.hypot(*np.diff(p, axis=0).T).sum()) if len(p) > 1 else 0.0
@@ -117,6 +131,15 @@ def _arclength(p):
     if len(p) < 2:
         return np.zeros(len(p))
     return np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(p, axis=0).T))])
+
+
+def _components(n, pairs):
+    """(count, label of each of n nodes) of the graph with edges ``pairs``, labels in order
+    of each component's first node."""
+    pairs = np.asarray(pairs, np.int64).reshape(-1, 2)
+    adj = csr_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    count, labels = connected_components(adj, directed=False)
+    return count, labels
 
 
 class _UnionFind:
@@ -147,34 +170,49 @@ def corner_indices(points, tolerance=2.0, angle=60.0):
     with w = 2 tolerance + 1 px (a scale that ignores the pixel staircase); corners are its
     local maxima above ``angle`` degrees, at least w from the ends and from each other.
     """
-    pts = np.asarray(points, float)
+    return corners_of_chains([points], tolerance, angle)[0]
+
+
+def corners_of_chains(chains, tolerance=2.0, angle=60.0):
+    """:func:`corner_indices` of many chains at once (one array pass for all of them)."""
     w = max(2, int(round(2 * tolerance + 1)))
-    if len(pts) < 2 * w + 1:
-        return []
-    a = pts[w:-w] - pts[:-2 * w]
-    b = pts[2 * w:] - pts[w:-w]
+    chains = [np.asarray(c, float).reshape(-1, 2) for c in chains]
+    out = [[] for _ in chains]
+    sizes = np.array([len(c) for c in chains], np.int64)
+    if not len(chains) or sizes.max() < 2 * w + 1:
+        return out
+    pts = np.concatenate(chains)
+    start = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    owner = np.repeat(np.arange(len(chains)), sizes)
+    i = np.arange(len(pts))
+    inner = (i - start[owner] >= w) & (start[owner] + sizes[owner] - 1 - i >= w)
+    c = np.flatnonzero(inner)
+    a = pts[c] - pts[c - w]
+    b = pts[c + w] - pts[c]
     na, nb = np.hypot(*a.T), np.hypot(*b.T)
     ok = (na > 0) & (nb > 0)
-    cos = np.ones(len(a))
+    cos = np.ones(len(c))
     cos[ok] = (a[ok] * b[ok]).sum(1) / (na[ok] * nb[ok])
-    turn = np.full(len(pts), -1.0)
-    turn[w:-w] = np.degrees(np.arccos(np.clip(cos, -1, 1)))
-    cand = np.flatnonzero(turn > angle)
-    out = []
-    for i in cand[np.argsort(-turn[cand], kind="stable")]:
-        if all(abs(i - j) > w for j in out):
-            out.append(int(i))
-    return sorted(out)
+    turn = np.degrees(np.arccos(np.clip(cos, -1, 1)))
+    sharp = turn > angle
+    c, turn = c[sharp], turn[sharp]
+    # per chain, the sharpest first; a corner within w of a kept one is not a corner
+    for k in np.lexsort((-turn, owner[c])):
+        j = owner[c[k]]
+        local = int(c[k] - start[j])
+        if all(abs(local - m) > w for m in out[j]):
+            out[j].append(local)
+    return [sorted(x) for x in out]
 
 
 def _split_segments(segments, levels, closed, params):
     """Segments into pieces at corners; closed loops also at their start and far point."""
     pieces, piece_levels = [], []
-    for seg, lev, is_closed in zip(segments, levels, closed):
+    corners = corners_of_chains(segments, params.corner_tolerance, params.corner_angle)
+    for seg, lev, is_closed, cuts in zip(segments, levels, closed, corners):
         pts = np.asarray(seg, float)
         if len(pts) < 2:
             continue
-        cuts = corner_indices(pts, params.corner_tolerance, params.corner_angle)
         if is_closed:
             if not cuts:
                 # a loop needs two vertices to be a pair of edges rather than a self-loop
@@ -191,13 +229,10 @@ def _split_segments(segments, levels, closed, params):
 def _merge_ends(pieces, distance):
     """Vertex ids of the two ends of every piece, ends closer than ``distance`` merged."""
     ends = np.array([[p[0], p[-1]] for p in pieces], float).reshape(-1, 2)
-    uf = _UnionFind(len(ends))
     # the same pixel is always the same vertex; nearby ones merge when asked
     pairs = cKDTree(ends).query_pairs(max(distance, 1e-9), output_type="ndarray")
-    for a, b in pairs:
-        uf.union(a, b)
-    roots = np.array([uf.find(i) for i in range(len(ends))])
-    uniq, vid = np.unique(roots, return_inverse=True)
+    _, vid = _components(len(ends), pairs)
+    uniq = np.unique(vid)
     pos = np.zeros((len(uniq), 2))
     np.add.at(pos, vid, ends)
     pos /= np.bincount(vid, minlength=len(uniq))[:, None]
@@ -215,16 +250,18 @@ def _delaunay_edges(xy):
     if n < 2:
         return np.zeros((0, 2), np.int64)
     uniq, first, inv = np.unique(np.round(xy, 6), axis=0, return_index=True, return_inverse=True)
-    inv = inv.ravel()
-    extra = [(first[inv[i]], i) for i in range(n) if first[inv[i]] != i]
+    twin = first[inv.ravel()]
+    dup = np.flatnonzero(twin != np.arange(n))
+    extra = np.stack([twin[dup], dup], axis=1)
     pairs = np.zeros((0, 2), np.int64)
     if len(uniq) >= 3:
         try:
             tri = Delaunay(uniq)
-            s = tri.simplices
+            s = tri.simplices.astype(np.int64)
             e = np.vstack([s[:, [0, 1]], s[:, [1, 2]], s[:, [0, 2]]])
             e.sort(axis=1)
-            pairs = np.unique(e, axis=0)
+            key = np.unique(e[:, 0] * len(uniq) + e[:, 1])
+            pairs = np.stack([key // len(uniq), key % len(uniq)], axis=1)
         except QhullError:
             pairs = None
     if len(uniq) < 3 or pairs is None:
@@ -236,9 +273,57 @@ def _delaunay_edges(xy):
         else:
             pairs = np.zeros((0, 2), np.int64)
     out = first[pairs] if len(pairs) else np.zeros((0, 2), np.int64)
-    if extra:
-        out = np.vstack([out, np.array(extra, np.int64)])
-    return out.astype(np.int64)
+    return np.vstack([out, extra]).astype(np.int64)
+
+
+def _spanning_candidates(comp, cand, w):
+    """Candidates that join all components, lightest first (Kruskal's rule, as the paper).
+
+    The lightest candidate between each pair of components stands for the pair (the first in
+    ``cand`` order among equals), and the minimum spanning tree of the components picks them.
+    """
+    ca, cb = comp[cand[:, 0]], comp[cand[:, 1]]
+    between = np.flatnonzero(ca != cb)
+    if len(between) == 0:
+        return np.zeros(0, np.int64)
+    lo, hi = np.minimum(ca, cb)[between], np.maximum(ca, cb)[between]
+    order = np.lexsort((between, w[between]))          # by weight, then candidate order
+    n = int(comp.max()) + 1
+    _, first = np.unique((lo * n + hi)[order], return_index=True)
+    best = between[order[first]]
+    # a zero weight would read as no edge: every weight is shifted by the same tiny amount
+    tree = minimum_spanning_tree(csr_matrix(
+        (w[best] + 1e-9, (np.minimum(ca, cb)[best], np.maximum(ca, cb)[best])), shape=(n, n)))
+    tree = tree.tocoo()
+    pick = {(int(min(a, b)), int(max(a, b))) for a, b in zip(tree.row, tree.col)}
+    keep = [k for k in best if (int(min(ca[k], cb[k])), int(max(ca[k], cb[k]))) in pick]
+    return np.array(sorted(keep, key=lambda k: (w[k], k)), np.int64)
+
+
+def _subdivide(polys, h):
+    """V' \\ V: the points every ``h`` along each polyline (its nearest vertex at or past each
+    multiple of h, up to half a step before its end; never an end).
+
+    Returns (polyline of each point, its index in the polyline, its position).
+    """
+    sizes = np.array([len(p) for p in polys], np.int64)
+    pts = np.concatenate(polys)
+    start = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    step = np.hypot(*np.diff(pts, axis=0).T)
+    step[start[1:] - 1] = 0.0                          # no length between two polylines
+    s = np.concatenate([[0.0], np.cumsum(step)])       # arclength over all of them, joined
+    length = s[start + sizes - 1] - s[start]
+    # the marks h, 2h, ... below length - h/2 (np.arange's count)
+    count = np.where(sizes > 2, np.ceil((length - 1.5 * h + 1e-9) / h), 0)
+    count = np.maximum(count, 0).astype(np.int64)
+    piece = np.repeat(np.arange(len(polys)), count)
+    k = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count) + 1
+    at = np.searchsorted(s, s[start[piece]] + k * h) - start[piece]
+    at = np.clip(at, 1, sizes[piece] - 2)
+    keep = np.ones(len(at), bool)                      # one point per vertex
+    keep[1:] = (piece[1:] != piece[:-1]) | (at[1:] != at[:-1])
+    piece, at = piece[keep], at[keep]
+    return piece, at, pts[start[piece] + at].reshape(-1, 2)
 
 
 def _direction(poly, from_start=True, reach=6.0):
@@ -321,29 +406,14 @@ def build_graph(segments, levels, closed=None, params: Params = Params(),
     t1 = time.perf_counter()
     t["graph"] = t.get("graph", 0.0) + t1 - t0
     # V': subdivision points every h along each base edge
-    sub_piece, sub_index, sub_xy = [], [], []
-    for e, poly in enumerate(base_poly):
-        s = _arclength(poly)
-        marks = np.arange(params.h, s[-1] - 0.5 * params.h + 1e-9, params.h)
-        idx = np.unique(np.clip(np.searchsorted(s, marks), 1, len(poly) - 2)) if len(poly) > 2 \
-            else np.zeros(0, np.int64)
-        for i in idx:
-            sub_piece.append(e)
-            sub_index.append(int(i))
-            sub_xy.append(poly[i])
-    sub_piece = np.array(sub_piece, np.int64)
-    sub_index = np.array(sub_index, np.int64)
-    sub_xy = np.array(sub_xy, float).reshape(-1, 2)
+    sub_piece, sub_index, sub_xy = _subdivide(base_poly, params.h)
     vids = np.flatnonzero(used_vertex)
     all_xy = np.vstack([vpos[vids], sub_xy])          # V' = V + subdivision points
     n_v = len(vids)
 
-    def owner(k):  # a V' index -> a vertex of V in the same component
-        return vids[k] if k < n_v else base_uv[sub_piece[k - n_v], 0]
-
-    uf = _UnionFind(nv)
-    for a, b in base_uv:
-        uf.union(a, b)
+    # the component of every point of V': its own vertex's, or its edge's
+    _, vcomp = _components(nv, base_uv)
+    comp = np.concatenate([vcomp[vids], vcomp[base_uv[sub_piece, 0]]]).astype(np.int64)
 
     # candidates: T(V) weighted d (eq. 1), T(V') weighted alpha d (eq. 2)
     tv = _delaunay_edges(vpos[vids])
@@ -351,16 +421,7 @@ def build_graph(segments, levels, closed=None, params: Params = Params(),
     cand = np.vstack([tv, tvp])
     d = np.hypot(*(all_xy[cand[:, 0]] - all_xy[cand[:, 1]]).T)
     w = np.concatenate([d[:len(tv)], params.alpha * d[len(tv):]])
-    order = np.argsort(w, kind="stable")
-    aux_pairs = []
-    n_comp = len({uf.find(a) for a in vids})
-    for k in order:
-        if n_comp == 1:
-            break
-        a, b = cand[k]
-        if uf.union(owner(a), owner(b)):
-            aux_pairs.append((a, b))
-            n_comp -= 1
+    aux_pairs = [tuple(cand[k]) for k in _spanning_candidates(comp, cand, w)]
 
     # degree-one repair: continue dead ends towards nearby contours
     deg_p = np.concatenate([deg[vids], np.full(len(sub_xy), 2)])
@@ -373,10 +434,12 @@ def build_graph(segments, levels, closed=None, params: Params = Params(),
         incident.setdefault(b, []).append((e, False))
     cos_lim = math.cos(math.radians(params.beta_angle))
     have = {tuple(sorted(p)) for p in aux_pairs}
-    for k in np.argsort(d, kind="stable"):
-        if d[k] >= params.beta:
-            break
-        for a, b in (cand[k], cand[k][::-1]):
+    into_of = {}
+    # only candidates shorter than beta with an end of degree one can qualify (degrees only grow)
+    one = (cand < n_v) & (deg_p[cand] == 1)
+    maybe = np.flatnonzero((d < params.beta) & one.any(axis=1))
+    for k in maybe[np.argsort(d[maybe], kind="stable")].tolist():
+        for a, b in (cand[k].tolist(), cand[k][::-1].tolist()):
             if a >= n_v or deg_p[a] != 1:
                 continue
             e, at_start = incident[vids[a]][0]
@@ -385,7 +448,9 @@ def build_graph(segments, levels, closed=None, params: Params = Params(),
                 continue
             if tuple(sorted((a, b))) in have or d[k] == 0:
                 continue
-            into = _direction(base_poly[e], at_start)
+            if (e, at_start) not in into_of:
+                into_of[e, at_start] = _direction(base_poly[e], at_start)
+            into = into_of[e, at_start]
             go = (all_xy[b] - all_xy[a]) / d[k]
             if go @ (-into) >= cos_lim:
                 aux_pairs.append((a, b))

@@ -170,3 +170,16 @@ def test_outputs_through_links_and_streams(small, tmp_path, capsys):
     assert rc == 0, err
     assert json.loads(got["text"])["version"] == 1 and fifo.exists()
     assert not any(f.name.endswith(".part") for f in tmp_path.iterdir())
+
+
+def test_import_is_light_and_names_resolve():
+    # the CLI parses its arguments before scipy, numba and reportlab load
+    code = ("import sys, dotpuzzle as dp, dotpuzzle.cli; "
+            "assert not {'scipy', 'numba', 'reportlab'} & set(sys.modules), sorted(sys.modules); "
+            "assert callable(dp.trace) and dp.Params().levels == 3 and 'trace' in dir(dp); "
+            "print('ok')")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
+    import dotpuzzle
+    with pytest.raises(AttributeError):
+        dotpuzzle.no_such_name

@@ -1,12 +1,15 @@
 import numpy as np
 import pytest
-from skimage.morphology import thin
+from skimage.color import rgb2lab
+from skimage.morphology import thin as skimage_thin
 
 from dotpuzzle.bilateral import bilateral_separable
 from dotpuzzle.classify import classify_by_maps, promote_long
 from dotpuzzle.edges import detect_edges, level_sigmas
 from dotpuzzle.fdog import edge_tangent_flow, fdog_edges
+from dotpuzzle.lab import rgb_to_lab_planes
 from dotpuzzle.params import Params
+from dotpuzzle.thin import thin
 from dotpuzzle.chains import chain_length, prune_and_join, trace_chains
 
 
@@ -42,6 +45,28 @@ def test_fdog_finds_the_rim_of_a_disk(disk, mode, tau):
     yy, xx = np.nonzero(edges)
     ang = np.degrees(np.arctan2(yy - 63.5, xx - 63.5)) % 360
     assert len(np.unique((ang // 10).astype(int))) == 36
+
+
+def test_thinning_gives_scikit_images_pixels(disk):
+    rng = np.random.default_rng(3)
+    maps = [rng.random(rng.integers(1, 48, 2)) < rng.uniform(0.05, 0.95) for _ in range(150)]
+    img, _ = disk
+    light = img[..., 0] * 100
+    tx, ty = edge_tangent_flow(light)
+    maps.append(fdog_edges(light, tx, ty)[0])               # thick FDoG lines
+    maps += [np.ones((9, 13), bool), np.zeros((4, 4), bool), np.ones((1, 7), bool)]
+    for m in maps:
+        assert np.array_equal(thin(m), skimage_thin(m))
+
+
+def test_lab_planes_agree_with_scikit_image():
+    rng = np.random.default_rng(4)
+    rgb = rng.random((64, 80, 3)).astype(np.float32)
+    rgb[0, :8] = [[0, 0, 0], [1, 1, 1], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 0],
+                  [0.04, 0.04, 0.04], [0.5, 0.5, 0.5]]          # corners and the curve's knee
+    ref = np.moveaxis(rgb2lab(rgb), 2, 0)
+    assert np.abs(rgb_to_lab_planes(rgb) - ref).max() < 1e-3
+    assert np.allclose(rgb_to_lab_planes(rgb, 2.55), 2.55 * rgb_to_lab_planes(rgb), atol=1e-4)
 
 
 def test_thinning_and_tracing_keep_every_pixel_in_order(disk):

@@ -224,3 +224,18 @@ def test_pairs_beyond_the_search_radius_still_get_their_paths():
     eu = semi_eulerize(g, p)
     assert len(eu.graph.odd_vertices()) == 2
     check_walk(eu.graph, eulerian_path(eu.graph, eu.start, eu.end), eu.start, eu.end)
+
+
+def test_subdivision_points_every_h_and_lengths():
+    from dotpuzzle.graph import _subdivide, polyline_lengths
+    straight = np.stack([np.arange(101.0), np.zeros(101)], axis=1)     # 100 px long
+    short = np.array([[0.0, 0], [30, 0], [40, 0]])                       # 40 px, three points
+    stub = np.array([[0.0, 0], [5, 0]])
+    piece, at, xy = _subdivide([stub, straight, short], 25.0)
+    # marks h, 2h, ... below the length minus h/2: 25, 50, 75 on the line; 25 -> vertex 1
+    assert piece.tolist() == [1, 1, 1, 2] and at.tolist() == [25, 50, 75, 1]
+    assert xy.tolist() == [[25, 0], [50, 0], [75, 0], [30, 0]]
+    rng = np.random.default_rng(5)
+    polys = [rng.random((int(k), 2)) * 40 for k in rng.integers(0, 9, 300)]
+    expect = [np.hypot(*np.diff(p, axis=0).T).sum() if len(p) > 1 else 0.0 for p in polys]
+    assert np.allclose(polyline_lengths(polys), expect)
