@@ -2,7 +2,9 @@
 
 F_1..F_n are the photo under the iterated bilateral filter with sigma_f(i) = r_o + (n-i) r_dec
 and sigma_g(i) = s_o + (n-i) s_dec; M_1..M_n their iterated FDoG edge maps; S is M_n thinned
-(Guo-Hall, as scikit-image's ``thin``) and traced into chains, each classified into L_1..L_n.
+(Guo-Hall, as scikit-image's ``thin``) and traced into chains; chains of low colour contrast in
+F_1 are dropped as texture (not in the paper, see :mod:`dotpuzzle.contrast`); each of the rest
+is classified into L_1..L_n.
 
 Colour space: the filter works in CIELAB scaled by 2.55, so that L* spans 0..255 like the 8-bit
 images the paper filtered; sigma_g is a CIE76 Delta E in those units (sigma_g = 10 is a Delta E
@@ -16,6 +18,7 @@ import numpy as np
 
 from .bilateral import bilateral_planar
 from .classify import classify
+from .contrast import significance
 from .fdog import edge_tangent_flow, fdog_edges
 from .lab import rgb_to_lab_planes
 from .params import Params
@@ -104,6 +107,8 @@ def detect_edges(image, params: Params = Params(), timings: Timings | None = Non
             maps[i - 1], _ = fdog_edges(lightness, tx, ty, params.sigma_c, params.sigma_m,
                                         params.rho, params.tau, params.fdog_iterations,
                                         params.dog_truncate, params.tau_mode)
+        if i == 1:
+            coarsest = f
         if keep_filtered:
             from skimage.color import lab2rgb
             rgb = lab2rgb(np.moveaxis(f, 0, 2) / LAB_SCALE)
@@ -113,6 +118,15 @@ def detect_edges(image, params: Params = Params(), timings: Timings | None = Non
         chains, closed = trace_chains(skel)
         chains, closed = prune_and_join(chains, closed, params.min_segment_length)
     with t("classification"):
+        if params.min_significance > 0 and chains:
+            # texture lines go before the levels (and the length rule's statistics) are made
+            sig = significance(chains, coarsest, params.contrast_radius) / LAB_SCALE
+            # at least the top min_kept_share of them, so that a photo of low colour contrast
+            # keeps its main contours
+            floor = np.quantile(sig, 1.0 - params.min_kept_share) if params.min_kept_share \
+                else np.inf
+            keep = np.flatnonzero(sig >= min(params.min_significance, floor))
+            chains, closed = [chains[k] for k in keep], np.asarray(closed, bool)[keep]
         levels = classify(chains, maps, params.classify_share, params.classify_tolerance)
     return Edges(segments=tuple(chains), levels=levels, closed=closed, maps=maps,
                  shape=planes.shape[1:], filtered=tuple(filtered))

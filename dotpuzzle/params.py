@@ -53,6 +53,15 @@ class Params:
                               "edges", 1, 10)
     min_segment_length: float = _p(12.0, "", "specks and spurs shorter than this are dropped (px)",
                                    "edges", 0, 1000)
+    min_significance: float = _p(0.0, "", "segments whose colour contrast across them in F_1 "
+                                 "(Delta E) x ln(length) is below this are dropped as texture; "
+                                 "0 (the default) keeps all, as the paper; 22 for boundaries",
+                                 "edges", 0, 1000)
+    min_kept_share: float = _p(0.35, "", "with min_significance: the most significant share of "
+                               "segments is kept whatever it says (photos of low contrast)",
+                               "edges", 0, 1)
+    contrast_radius: float = _p(8.0, "", "with min_significance: distance of the two colour "
+                                "samples either side of a segment (px)", "edges", 1, 50)
     # -- classification (4.2) --
     classify_share: float = _p(0.8, "", "share of a segment's pixels that must be black in M_i",
                                "classification", 0.01, 1.0)

@@ -146,3 +146,28 @@ def test_strong_contour_is_level_one_and_faint_one_finest(shapes_photo):
     bar_len = sum(k for _, k in bar)
     assert sum(k for lv, k in bar if lv == 1) >= 0.95 * bar_len
     assert all(lv != 1 for lv, _ in disk) and any(lv == n for lv, _ in disk)
+
+
+def test_contrast_pruning_keeps_boundaries_and_drops_lines():
+    from dotpuzzle.contrast import segment_contrast
+    h, w = 160, 240
+    img = np.zeros((h, w, 3), np.float32)
+    img[:] = (0.3, 0.6, 0.3)
+    yy, xx = np.mgrid[:h, :w]
+    img[(yy - 80) ** 2 + (xx - 70) ** 2 < 45 ** 2] = (0.7, 0.1, 0.1)   # a red disk: a boundary
+    img[40:120, 168:171] = (0.15, 0.3, 0.15)                          # a dark line: no boundary
+    planes = rgb_to_lab_planes(img)
+    across = np.stack([np.full(50, 25.0), np.arange(55, 105.0)], axis=1)  # on the disk's rim
+    inside = across + [175, 0]                                            # on flat green
+    red, green = planes[:, 80, 70], planes[:, 10, 10]
+    c = segment_contrast([across, inside], planes, radius=8)
+    assert c[0] == pytest.approx(np.linalg.norm(red - green), rel=1e-6) and c[1] == 0
+
+    def near_line(e):
+        return [s for s in e.segments if abs(s[:, 0].mean() - 169) < 3]
+    paper = detect_edges(img, Params())
+    pruned = detect_edges(img, Params(min_significance=22, min_kept_share=0))
+    assert near_line(paper) and not near_line(pruned)
+    rim = max(paper.segments, key=len)
+    assert any(np.array_equal(rim, s) for s in pruned.segments)
+    assert len(pruned.segments) == len(paper.segments) - len(near_line(paper))
