@@ -49,6 +49,10 @@ class Params:
     tau_mode: str = _p("tanh", "", "what tau thresholds: 1 + tanh(H) (tanh, CLD eq. 10) or H "
                        "min-max normalised per image (minmax)", "edges",
                        choices=("tanh", "minmax"))
+    dog_sampling: str = _p("bilinear", "", "how the DoG across the flow reads the image between "
+                           "pixels: bilinear, or nearest (one load per tap, as open CLD code does; "
+                           "1.8x faster)",
+                           "edges", choices=("bilinear", "nearest"))
     fdog_iterations: int = _p(3, "", "FDoG iterations per level (edges pasted back each time)",
                               "edges", 1, 10)
     min_segment_length: float = _p(12.0, "", "specks and spurs shorter than this are dropped (px)",

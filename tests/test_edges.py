@@ -32,12 +32,14 @@ def test_bilateral_keeps_a_step_and_removes_noise():
     assert out[:, 50, 0].mean() > 0.9 * 60 and out[:, 46, 0].mean() < 0.1 * 60
 
 
-@pytest.mark.parametrize("mode,tau", [("tanh", 0.35), ("minmax", 0.5)])
-def test_fdog_finds_the_rim_of_a_disk(disk, mode, tau):
+@pytest.mark.parametrize("mode,tau,sampling", [("tanh", 0.35, "nearest"),
+                                               ("tanh", 0.35, "bilinear"),
+                                               ("minmax", 0.5, "bilinear")])
+def test_fdog_finds_the_rim_of_a_disk(disk, mode, tau, sampling):
     img, d = disk
     light = img[..., 0] * 100
     tx, ty = edge_tangent_flow(light)
-    edges, _ = fdog_edges(light, tx, ty, sigma_c=2.0, tau=tau, mode=mode)
+    edges, _ = fdog_edges(light, tx, ty, sigma_c=2.0, tau=tau, mode=mode, sampling=sampling)
     assert edges.sum() > 2 * np.pi * 40                     # the whole rim, about
     off = np.abs(d[edges] - 40)
     assert np.percentile(off, 99) <= 1.5
