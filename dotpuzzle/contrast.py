@@ -1,13 +1,13 @@
 """How strongly each contour separates two regions: its colour contrast in F_1.
 
 Not in the paper. FDoG marks every dark line, texture included (fur, grass, wood grain); the
-contours people draw are those between regions of different colour. F_1, the most abstracted
+contours people mark as object boundaries are those between regions of different colour. F_1, the most abstracted
 image, has the textures smoothed away, so the colour difference between its two sides a few
 pixels off a segment tells a boundary from a texture line: a segment's contrast is the mean
 over its points p of the CIE76 Delta E between F_1(p + r n) and F_1(p - r n), n its normal.
 A segment is significant by contrast x ln(length), so that long faint contours stay as well
 as short strong ones, and ``min_significance`` drops the rest (at most 1 - ``min_kept_share``
-of them). On BSDS500 this raises the edge map's F from 0.57 to 0.62 (docs/benchmarks.md,
+of them). On BSDS500 this raises the edge map's F from 0.57 to 0.63 (docs/benchmarks.md,
 section 10). It is off by default (0, the paper's way): the lines it drops as texture include
 the ones a drawing of a face needs (mouth, nose, eyelids are dark lines, not boundaries between
 two colours), which the BSDS annotators did not draw.

@@ -59,9 +59,9 @@ class Params:
                                    "edges", 0, 1000)
     min_significance: float = _p(0.0, "", "segments whose colour contrast across them in F_1 "
                                  "(Delta E) x ln(length) is below this are dropped as texture; "
-                                 "0 (the default) keeps all, as the paper; 22 for boundaries",
-                                 "edges", 0, 1000)
-    min_kept_share: float = _p(0.35, "", "with min_significance: the most significant share of "
+                                 "0 (the default) keeps all, as the paper; 26 (with tau 0.6) "
+                                 "scores best on BSDS500", "edges", 0, 1000)
+    min_kept_share: float = _p(0.25, "", "with min_significance: the most significant share of "
                                "segments is kept whatever it says (photos of low contrast)",
                                "edges", 0, 1)
     contrast_radius: float = _p(8.0, "", "with min_significance: distance of the two colour "
