@@ -17,7 +17,10 @@ import numpy as np
 from numba import njit, prange
 
 
-@njit(parallel=True, fastmath=True, cache=True, nogil=True)
+# no fastmath: with it, the code numba compiles afresh and the code it loads from its cache
+# round differently (found by comparing a first run after install with later ones), and
+# without it the passes are as fast
+@njit(parallel=True, cache=True, nogil=True)
 def _pass(src, dst, spatial, inv_two_sr2, vertical):
     _, h, w = src.shape
     r = spatial.shape[0] // 2

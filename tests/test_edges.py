@@ -1,3 +1,4 @@
+import os
 import numpy as np
 import pytest
 from skimage.color import rgb2lab
@@ -173,3 +174,29 @@ def test_contrast_pruning_keeps_boundaries_and_drops_lines():
     rim = max(paper.segments, key=len)
     assert any(np.array_equal(rim, s) for s in pruned.segments)
     assert len(pruned.segments) == len(paper.segments) - len(near_line(paper))
+
+
+def test_first_run_gives_the_same_bytes_as_cached_runs(tmp_path):
+    # numba compiles on the first run after install and loads its cache afterwards: both must
+    # give the same bytes (the bilateral passes with fastmath once rounded differently)
+    import subprocess
+    import sys
+    code = """
+import hashlib, numpy as np
+from dotpuzzle.bilateral import bilateral_planar
+from dotpuzzle.fdog import edge_tangent_flow, fdog_edges
+from dotpuzzle.lab import rgb_to_lab_planes
+from dotpuzzle.thin import thin
+rng = np.random.default_rng(0)
+rgb = rng.random((96, 128, 3)).astype(np.float32)
+f = bilateral_planar(rgb_to_lab_planes(rgb, 2.55), 4.0, 20.0, 2)
+tx, ty = edge_tangent_flow(f[0])
+m, h = fdog_edges(f[0], tx, ty)
+for a in (f, tx, h, thin(m)):
+    print(hashlib.sha1(np.ascontiguousarray(a).tobytes()).hexdigest())
+"""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           env=env, check=True).stdout for _ in range(2)]
+    assert any((tmp_path / "numba").rglob("*.nbi"))           # the second run used the cache
+    assert runs[0] == runs[1] and runs[0].count("\n") == 4
