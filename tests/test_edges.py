@@ -171,7 +171,7 @@ def test_contrast_pruning_keeps_boundaries_and_drops_lines():
     paper = detect_edges(img, Params())
     pruned = detect_edges(img, Params(min_significance=22, min_kept_share=0))
     assert near_line(paper) and not near_line(pruned)
-    rim = max(paper.segments, key=len)
+    rim = max((s for s in paper.segments if s[:, 0].mean() < 130), key=len)   # the disk's
     assert any(np.array_equal(rim, s) for s in pruned.segments)
     assert len(pruned.segments) == len(paper.segments) - len(near_line(paper))
 
