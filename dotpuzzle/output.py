@@ -8,6 +8,7 @@ from __future__ import annotations
 import contextlib
 import os
 import stat
+import sys
 import tempfile
 from pathlib import Path
 
@@ -26,15 +27,22 @@ def atomic_path(path):
     """Yield a temporary path in ``path``'s folder; on success rename it over ``path``.
 
     A symbolic link is followed, so the file it points to is replaced, not the link; a
-    stream (``/dev/stdout``, a pipe) cannot be renamed over and is written to directly.
+    stream (``/dev/stdout``, a pipe) cannot be renamed over and is written to directly, and
+    ``-`` means standard output.
     """
-    if _is_stream(path):
+    if str(path) == "-" or _is_stream(path):
         tmp_dir = tempfile.mkdtemp(prefix="dotpuzzle-")
         tmp = Path(tmp_dir) / "stream"
         try:
             yield tmp
-            with open(tmp, "rb") as src, open(path, "wb") as dst:
-                dst.write(src.read())
+            data = Path(tmp).read_bytes()
+            if str(path) == "-":                       # "-" is standard output, as usual
+                sys.stdout.flush()
+                sys.stdout.buffer.write(data)
+                sys.stdout.buffer.flush()
+            else:
+                with open(path, "wb") as dst:
+                    dst.write(data)
         finally:
             with contextlib.suppress(OSError):
                 os.unlink(tmp)

@@ -172,6 +172,15 @@ def test_outputs_through_links_and_streams(small, tmp_path, capsys):
     assert not any(f.name.endswith(".part") for f in tmp_path.iterdir())
 
 
+def test_json_to_standard_output(small, tmp_path):
+    r = subprocess.run([sys.executable, "-m", "dotpuzzle.cli", "edges", str(small), "-o",
+                        str(tmp_path / "e.png"), "--work-size", "300", "--json", "-"],
+                       capture_output=True, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["version"] == 1
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["e.png"]      # no file named "-"
+
+
 def test_import_is_light_and_names_resolve():
     # the CLI parses its arguments before scipy, numba and reportlab load
     code = ("import sys, dotpuzzle as dp, dotpuzzle.cli; "
