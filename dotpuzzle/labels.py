@@ -109,18 +109,21 @@ def place_labels(xy, sizes, radius, area, line_pts, line_step, marker_radius=Non
     covers = np.zeros(k * C, bool)      # the candidate covers part of the hidden line
     if len(line_pts):
         cell = 0.25
-        lo = np.minimum(line_pts.min(axis=0), flat[:, :2].min(axis=0)) - 1.0
-        hi = np.maximum(line_pts.max(axis=0), flat[:, 2:].max(axis=0)) + 1.0
+        lo = np.minimum(line_pts.min(axis=0), flat[:, :2].min(axis=0)) - 1.0 - line_step
+        hi = np.maximum(line_pts.max(axis=0), flat[:, 2:].max(axis=0)) + 1.0 + line_step
         shape = np.ceil((hi - lo) / cell).astype(int) + 2
         grid = np.zeros((shape[1], shape[0]), np.int64)
         gi = ((line_pts - lo) / cell).astype(int)
         np.add.at(grid, (gi[:, 1], gi[:, 0]), 1)
         sat = np.zeros((shape[1] + 1, shape[0] + 1), np.int64)
         sat[1:, 1:] = grid.cumsum(0).cumsum(1)
-        bx0 = np.floor((flat[:, 0] - lo[0]) / cell).astype(int)
-        by0 = np.floor((flat[:, 1] - lo[1]) / cell).astype(int)
-        bx1 = np.floor((flat[:, 2] - lo[0]) / cell).astype(int) + 1
-        by1 = np.floor((flat[:, 3] - lo[1]) / cell).astype(int) + 1
+        # boxes grown by a sampling step: the line runs on between its samples, and a number
+        # the line grazes by a hair still reads as on it
+        pad = line_step
+        bx0 = np.floor((flat[:, 0] - pad - lo[0]) / cell).astype(int)
+        by0 = np.floor((flat[:, 1] - pad - lo[1]) / cell).astype(int)
+        bx1 = np.floor((flat[:, 2] + pad - lo[0]) / cell).astype(int) + 1
+        by1 = np.floor((flat[:, 3] + pad - lo[1]) / cell).astype(int) + 1
         count = sat[by1, bx1] - sat[by0, bx1] - sat[by1, bx0] + sat[by0, bx0]
         covers = count > 0
         cost += LINE_COST * line_step * count + np.where(covers, 10.0, 0.0)
