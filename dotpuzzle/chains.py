@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .polyline import length
+
 _DY = np.array([-1, -1, -1, 0, 0, 1, 1, 1], dtype=np.int64)
 _DX = np.array([-1, 0, 1, -1, 1, -1, 0, 1], dtype=np.int64)
 
@@ -168,14 +170,6 @@ def trace_chains(skeleton):
     return chains, closed
 
 
-def chain_length(xy) -> float:
-    """Arc length of a polyline."""
-    xy = np.asarray(xy, dtype=float)
-    if len(xy) < 2:
-        return 0.0
-    return float(np.sum(np.hypot(*np.diff(xy, axis=0).T)))
-
-
 def prune_and_join(chains, closed, min_length):
     """Drop specks and spurs shorter than ``min_length`` and join chains that meet alone.
 
@@ -203,8 +197,7 @@ def prune_and_join(chains, closed, min_length):
     count = ends_count(chains, closed)
     keep_c, keep_cl = [], []
     for c, is_closed in zip(chains, closed):
-        length = chain_length(c)
-        if length < min_length:
+        if length(c) < min_length:
             if is_closed or len(c) < 2:
                 continue
             if count[tuple(c[0])] == 1 or count[tuple(c[-1])] == 1:

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
-from .chains import chain_length
+from .polyline import lengths as chain_lengths
 
 
 def classify_by_maps(segments, maps, share=0.8, tolerance=1):
@@ -64,5 +64,5 @@ def promote_long(lengths, levels, n):
 
 def classify(segments, maps, share=0.8, tolerance=1):
     """Both steps of section 4.2; returns the level of each segment."""
-    lengths = [chain_length(s) for s in segments]
-    return promote_long(lengths, classify_by_maps(segments, maps, share, tolerance), len(maps))
+    levels = classify_by_maps(segments, maps, share, tolerance)
+    return promote_long(chain_lengths(segments), levels, len(maps))

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .polyline import concat
+
 
 def segment_contrast(chains, lab_planes, radius=8.0, reach=3):
     """Mean colour difference across each chain, in the units of ``lab_planes``.
@@ -37,10 +39,8 @@ def segment_contrast(chains, lab_planes, radius=8.0, reach=3):
     """
     if not len(chains):
         return np.zeros(0)
-    sizes = np.array([len(c) for c in chains], np.int64)
-    pts = np.concatenate([np.asarray(c, float).reshape(-1, 2) for c in chains])
-    owner = np.repeat(np.arange(len(chains)), sizes)
-    start = np.concatenate([[0], np.cumsum(sizes)[:-1]])[owner]
+    pts, sizes, first, owner = concat(chains)
+    start = first[owner]
     end = start + sizes[owner] - 1
     i = np.arange(len(pts))
     chord = pts[np.minimum(i + reach, end)] - pts[np.maximum(i - reach, start)]

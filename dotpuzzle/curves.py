@@ -109,11 +109,6 @@ def flatten(beziers, step=1.0):
     return np.vstack([bz[0, :1, :], pts])
 
 
-def polyline_length(p) -> float:
-    p = np.asarray(p, float)
-    return float(np.hypot(*np.diff(p, axis=0).T).sum()) if len(p) > 1 else 0.0
-
-
 def simplify(points, tolerance):
     """Douglas-Peucker simplification: the points that keep a polyline within ``tolerance``.
 

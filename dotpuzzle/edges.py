@@ -22,9 +22,10 @@ from .contrast import significance
 from .fdog import edge_tangent_flow, fdog_edges
 from .lab import rgb_to_lab_planes
 from .params import Params
+from .polyline import lengths
 from .thin import thin
 from .timing import Timings
-from .chains import chain_length, prune_and_join, trace_chains
+from .chains import prune_and_join, trace_chains
 
 LAB_SCALE = 2.55
 
@@ -58,7 +59,7 @@ class Edges:
 
     @property
     def lengths(self) -> np.ndarray:
-        return np.array([chain_length(s) for s in self.segments])
+        return lengths(self.segments)
 
 
 def level_sigmas(params: Params, i: int):

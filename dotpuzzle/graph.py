@@ -24,6 +24,7 @@ from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
 from scipy.spatial import Delaunay, QhullError, cKDTree
 
 from .params import Params
+from .polyline import arclength, concat, length, lengths
 
 
 @dataclass(frozen=True)
@@ -68,7 +69,7 @@ class Graph:
     @cached_property
     def lengths(self) -> np.ndarray:
         """Arc length of every edge (computed once per graph)."""
-        return polyline_lengths(self.polylines)
+        return lengths(self.polylines)
 
     @cached_property
     def end_directions(self) -> np.ndarray:
@@ -107,30 +108,6 @@ class Graph:
             aux=np.concatenate([self.aux[idx], np.asarray(aux, bool)]).astype(bool),
             dup_of=np.concatenate([self.dup_of[idx], np.asarray(dup_of, np.int64)]).astype(np.int64),
         )
-
-
-def polyline_lengths(polys) -> np.ndarray:
-    """Arc length of each polyline, in one array pass."""
-    sizes = np.array([len(p) for p in polys], np.int64)
-    if sizes.sum() < 2:
-        return np.zeros(len(sizes))
-    pts = np.concatenate([np.asarray(p, float).reshape(-1, 2) for p in polys])
-    owner = np.repeat(np.arange(len(sizes)), sizes)
-    step = np.hypot(*np.diff(pts, axis=0).T)
-    inside = owner[1:] == owner[:-1]                   # steps between two polylines count 0
-    return np.bincount(owner[1:][inside], weights=step[inside], minlength=len(sizes))
-
-
-def _length(p) -> float:
-    p = np.asarray(p, float)
-    return float(np.hypot(*np.diff(p, axis=0).T).sum()) if len(p) > 1 else 0.0
-
-
-def _arclength(p):
-    p = np.asarray(p, float)
-    if len(p) < 2:
-        return np.zeros(len(p))
-    return np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(p, axis=0).T))])
 
 
 def _components(n, pairs):
@@ -176,14 +153,10 @@ def corner_indices(points, tolerance=2.0, angle=60.0):
 def corners_of_chains(chains, tolerance=2.0, angle=60.0):
     """:func:`corner_indices` of many chains at once (one array pass for all of them)."""
     w = max(2, int(round(2 * tolerance + 1)))
-    chains = [np.asarray(c, float).reshape(-1, 2) for c in chains]
     out = [[] for _ in chains]
-    sizes = np.array([len(c) for c in chains], np.int64)
+    pts, sizes, start, owner = concat(chains)
     if not len(chains) or sizes.max() < 2 * w + 1:
         return out
-    pts = np.concatenate(chains)
-    start = np.concatenate([[0], np.cumsum(sizes)[:-1]])
-    owner = np.repeat(np.arange(len(chains)), sizes)
     i = np.arange(len(pts))
     inner = (i - start[owner] >= w) & (start[owner] + sizes[owner] - 1 - i >= w)
     c = np.flatnonzero(inner)
@@ -283,21 +256,21 @@ def _spanning_candidates(comp, cand, w):
     ``cand`` order among equals), and the minimum spanning tree of the components picks them.
     """
     ca, cb = comp[cand[:, 0]], comp[cand[:, 1]]
-    between = np.flatnonzero(ca != cb)
+    lo, hi = np.minimum(ca, cb), np.maximum(ca, cb)
+    between = np.flatnonzero(lo != hi)
     if len(between) == 0:
         return np.zeros(0, np.int64)
-    lo, hi = np.minimum(ca, cb)[between], np.maximum(ca, cb)[between]
-    order = np.lexsort((between, w[between]))          # by weight, then candidate order
+    order = between[np.lexsort((between, w[between]))]   # by weight, then candidate order
     n = int(comp.max()) + 1
-    _, first = np.unique((lo * n + hi)[order], return_index=True)
-    best = between[order[first]]
+    key = lo * n + hi
+    _, first = np.unique(key[order], return_index=True)
+    best = order[first]
     # a zero weight would read as no edge: every weight is shifted by the same tiny amount
-    tree = minimum_spanning_tree(csr_matrix(
-        (w[best] + 1e-9, (np.minimum(ca, cb)[best], np.maximum(ca, cb)[best])), shape=(n, n)))
-    tree = tree.tocoo()
-    pick = {(int(min(a, b)), int(max(a, b))) for a, b in zip(tree.row, tree.col)}
-    keep = [k for k in best if (int(min(ca[k], cb[k])), int(max(ca[k], cb[k]))) in pick]
-    return np.array(sorted(keep, key=lambda k: (w[k], k)), np.int64)
+    tree = minimum_spanning_tree(csr_matrix((w[best] + 1e-9, (lo[best], hi[best])),
+                                            shape=(n, n))).tocoo()
+    picked = np.isin(key[best], np.minimum(tree.row, tree.col) * n + np.maximum(tree.row, tree.col))
+    keep = best[picked]
+    return keep[np.lexsort((keep, w[keep]))]
 
 
 def _subdivide(polys, h):
@@ -306,9 +279,7 @@ def _subdivide(polys, h):
 
     Returns (polyline of each point, its index in the polyline, its position).
     """
-    sizes = np.array([len(p) for p in polys], np.int64)
-    pts = np.concatenate(polys)
-    start = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    pts, sizes, start, _ = concat(polys)
     step = np.hypot(*np.diff(pts, axis=0).T)
     step[start[1:] - 1] = 0.0                          # no length between two polylines
     s = np.concatenate([[0.0], np.cumsum(step)])       # arclength over all of them, joined
@@ -329,7 +300,7 @@ def _subdivide(polys, h):
 def _direction(poly, from_start=True, reach=6.0):
     """Unit direction from one end of a polyline into it, measured ``reach`` px along."""
     p = poly if from_start else poly[::-1]
-    s = _arclength(p)
+    s = arclength(p)
     k = int(np.searchsorted(s, min(reach, s[-1] * 0.5)))
     k = min(max(k, 1), len(p) - 1)
     d = p[k] - p[0]
@@ -382,9 +353,9 @@ def build_graph(segments, levels, closed=None, params: Params = Params(),
         poly = poly.copy()
         poly[0], poly[-1] = vpos[a], vpos[b]
         if a == b:
-            if _length(poly) < 3 * max(params.merge_distance, 1.0) or len(poly) < 3:
+            if length(poly) < 3 * max(params.merge_distance, 1.0) or len(poly) < 3:
                 continue
-            s = _arclength(poly)
+            s = arclength(poly)
             mid = int(np.clip(np.searchsorted(s, s[-1] / 2), 1, len(poly) - 2))
             vpos.append(poly[mid].copy())
             m = len(vpos) - 1

@@ -27,10 +27,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-from .curves import catmull_rom_bezier, flatten, polyline_length, simplify
+from .curves import catmull_rom_bezier, flatten, simplify
 from .fleury import Walk
-from .graph import Graph, _arclength
+from .graph import Graph
 from .params import Params
+from .polyline import arclength, length as polyline_length
 
 KNOT_SPACING = 6.0   # px between the knots an edge is resampled to
 
@@ -81,7 +82,7 @@ def _smooth(poly, sigma):
 
 def _cut(poly, s0, s1):
     """The part of a polyline between arc lengths s0 and s1 (interpolated ends)."""
-    s = _arclength(poly)
+    s = arclength(poly)
     s0, s1 = max(0.0, s0), min(s[-1], s1)
     if s1 <= s0:
         m = 0.5 * (s0 + s1)
@@ -94,7 +95,7 @@ def _cut(poly, s0, s1):
 
 
 def _resample(poly, spacing):
-    s = _arclength(poly)
+    s = arclength(poly)
     n = max(1, int(math.ceil(s[-1] / spacing)))
     t = np.linspace(0, s[-1], n + 1)
     return np.stack([np.interp(t, s, poly[:, 0]), np.interp(t, s, poly[:, 1])], axis=1)
@@ -336,7 +337,7 @@ def draw_line(graph: Graph, walk: Walk, level: int, params: Params = Params(),
             pending_start_tangent = tan_out
             # the way back, pushed to the loop's side, fading out towards the base
             back = _resample(back_leg, KNOT_SPACING)
-            s = _arclength(back)
+            s = arclength(back)
             fade = np.sin(np.clip(s / max(s[-1], 1e-9), 0, 1) * math.pi) ** 0.7
             fade[0] = 0.0
             back = back + np.outer(fade * width, nrm)

@@ -11,7 +11,8 @@ from dotpuzzle.fdog import edge_tangent_flow, fdog_edges
 from dotpuzzle.lab import rgb_to_lab_planes
 from dotpuzzle.params import Params
 from dotpuzzle.thin import thin
-from dotpuzzle.chains import chain_length, prune_and_join, trace_chains
+from dotpuzzle.chains import prune_and_join, trace_chains
+from dotpuzzle.polyline import length as chain_length
 
 
 def test_level_sigmas_follow_the_paper():

@@ -227,7 +227,8 @@ def test_pairs_beyond_the_search_radius_still_get_their_paths():
 
 
 def test_subdivision_points_every_h_and_lengths():
-    from dotpuzzle.graph import _subdivide, polyline_lengths
+    from dotpuzzle.graph import _subdivide
+    from dotpuzzle.polyline import lengths as polyline_lengths
     straight = np.stack([np.arange(101.0), np.zeros(101)], axis=1)     # 100 px long
     short = np.array([[0.0, 0], [30, 0], [40, 0]])                       # 40 px, three points
     stub = np.array([[0.0, 0], [5, 0]])
