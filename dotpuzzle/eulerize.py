@@ -29,7 +29,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
 
-from .graph import Graph, _UnionFind
+from .graph import Graph
 from .params import Params
 
 _CHUNK = 256  # Dijkstra sources per call: bounds memory at CHUNK x V
@@ -56,6 +56,27 @@ class Eulerized:
     end: int
     odd_vertices: int
     removed_edges: int
+
+
+class _UnionFind:
+    def __init__(self, n):
+        self.parent = np.arange(n)
+
+    def find(self, a):
+        parent = self.parent
+        root = a
+        while parent[root] != root:
+            root = parent[root]
+        while parent[a] != root:
+            parent[a], a = root, parent[a]
+        return root
+
+    def union(self, a, b) -> bool:
+        ra, rb = self.find(a), self.find(b)
+        if ra == rb:
+            return False
+        self.parent[max(ra, rb)] = min(ra, rb)
+        return True
 
 
 def _csr(graph: Graph, weights):
