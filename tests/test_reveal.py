@@ -104,3 +104,13 @@ def test_bad_subject_names_the_option(photo):
     with pytest.raises(dp.UsageError) as e:
         make(photo, subject="10,10,5,5")
     assert e.value.param == "subject"
+
+
+def test_a_line_too_short_for_its_dots_gets_fewer_not_an_error(photo):
+    # the disc and its eye carry about 1000 mm of line on the page: 1000 dots cannot lie
+    # 2 radii apart on it, so the puzzle takes as many as fit, and says how many it was asked
+    _, pz = make(photo, dots=1000, work_size=0)
+    assert pz.stats["dots_asked"] == 1000
+    assert 300 <= pz.n_dots < 1000
+    gaps = np.hypot(*np.diff(pz.dots, axis=0).T)
+    assert gaps.min() >= 2 * pz.dot_radius_mm - 1e-6

@@ -221,9 +221,12 @@ def spread_dots(q, idx, gap, clear, tags=None, rounds=10):
         pairs = _offenders(q[idx], gap, clear)
         if not pairs:
             break
+        before = idx.copy()
         for pair in pairs:
             if max(pair) >= len(idx) or not _moved(q, idx, tags, pair, gap, clear):
                 idx, tags = _reseat(q, idx, tags, pair, gap, clear)
+        if np.array_equal(idx, before):      # nothing moved: the next round would do the same
+            break
     return idx, tags
 
 
@@ -253,30 +256,14 @@ def _reseat(q, idx, tags, pair, gap, clear):
 
 def _reseated(q, idx, tags, out, gap, clear):
     rest, rest_tags = np.delete(idx, out), np.delete(tags, out)
-    xy = q[rest]
-    best = []
-    for i in range(len(rest) - 1):
-        a, b = int(rest[i]), int(rest[i + 1])
-        if b - a >= 2 and not rest_tags[i + 1] > 0:        # not inside a jump
-            dev = _to_segment(q[a + 1:b], q[a], q[b])
-            c = int(np.argmax(dev))
-            best.append((float(dev[c]), a + 1 + c, i))
-    for _, c, i in sorted(best, reverse=True):
-        if _fits(q[c], xy, i, gap, clear):
-            return np.insert(rest, i + 1, c), np.insert(rest_tags, i + 1, 0)
-    return None
-
-
-def _fits(p, xy, i, gap, clear):
-    """Whether a new dot ``p`` between dots i and i + 1 of ``xy`` keeps the rules."""
-    if np.hypot(*(xy - p).T).min() < gap:
-        return False
-    others = np.delete(xy, [i, i + 1], axis=0)
-    if len(others) and min(_to_segment(others, xy[i], p).min(),
-                           _to_segment(others, p, xy[i + 1]).min()) < clear:
-        return False
-    return not any(_to_segment(p[None], xy[m], xy[m + 1])[0] < clear
-                   for m in range(len(xy) - 1) if m != i)
+    dev, at, gaps = _gap_peaks(q, rest, rest_tags)
+    # furthest first; ties by the later point, then the later gap
+    order = np.lexsort((-gaps, -at, -dev))
+    i = _first_fit(q[at[order]], gaps[order], q[rest], gap, clear)
+    if i < 0:
+        return None
+    c, g = at[order[i]], gaps[order[i]]
+    return np.insert(rest, g + 1, c), np.insert(rest_tags, g + 1, 0)
 
 
 def _offenders(xy, gap, clear):
@@ -301,6 +288,99 @@ def _to_segment(p, a, b):
     return np.hypot(*(a + t[:, None] * ab - p).T)
 
 
+# The spreading tests every candidate spot against every dot and chord: loops in numba, as
+# the same arithmetic in numpy calls per spot cost a minute at the expert's 500 dots.
+
+@numba.njit(cache=True)
+def _seg(px, py, ax, ay, bx, by):
+    """Distance from (px, py) to the segment (a, b)."""
+    abx, aby = bx - ax, by - ay
+    t = ((px - ax) * abx + (py - ay) * aby) / max(abx * abx + aby * aby, 1e-12)
+    t = min(max(t, 0.0), 1.0)
+    return np.hypot(ax + t * abx - px, ay + t * aby - py)
+
+
+@numba.njit(cache=True)
+def _near_chords(px, py, xy, skip0, skip1, clear):
+    """Whether (px, py) lies within ``clear`` of a chord xy[m]..xy[m+1], m not skip0/skip1."""
+    for m in range(len(xy) - 1):
+        if m != skip0 and m != skip1 and \
+                _seg(px, py, xy[m, 0], xy[m, 1], xy[m + 1, 0], xy[m + 1, 1]) < clear:
+            return True
+    return False
+
+
+@numba.njit(cache=True)
+def _crowds(px, py, xy, skip, a, b, gap, clear):
+    """Whether a dot at (px, py) with chords to xy[a] and xy[b] breaks a rule with the other
+    dots: one of them closer than ``gap`` (``skip`` aside), or within ``clear`` of those
+    chords (xy[skip], xy[a], xy[b] aside)."""
+    for m in range(len(xy)):       # the cheap test first: most spots fail it
+        if m != skip and np.hypot(xy[m, 0] - px, xy[m, 1] - py) < gap:
+            return True
+    for m in range(len(xy)):
+        if m != skip and m != a and m != b and \
+                (_seg(xy[m, 0], xy[m, 1], xy[a, 0], xy[a, 1], px, py) < clear
+                 or _seg(xy[m, 0], xy[m, 1], px, py, xy[b, 0], xy[b, 1]) < clear):
+            return True
+    return False
+
+
+@numba.njit(cache=True)
+def _first_fit(spots, after, xy, gap, clear):
+    """The first of ``spots`` where a new dot between dots after[s] and after[s] + 1 of
+    ``xy`` keeps every rule, or -1."""
+    for s in range(len(spots)):
+        px, py, i = spots[s, 0], spots[s, 1], after[s]
+        if not _crowds(px, py, xy, -1, i, i + 1, gap, clear) and \
+                not _near_chords(px, py, xy, i, -1, clear):
+            return s
+    return -1
+
+
+@numba.njit(cache=True)
+def _gap_peaks(q, rest, rest_tags):
+    """Per gap between consecutive dots (not inside a jump): where the line strays furthest
+    from the chord, how far, and the gap's number."""
+    n = len(rest) - 1
+    dev, at, gaps = np.empty(n), np.empty(n, np.int64), np.empty(n, np.int64)
+    m = 0
+    for i in range(n):
+        a, b = rest[i], rest[i + 1]
+        if b - a < 2 or rest_tags[i + 1] > 0:
+            continue
+        best, arg = -1.0, a + 1
+        for c in range(a + 1, b):
+            d = _seg(q[c, 0], q[c, 1], q[a, 0], q[a, 1], q[b, 0], q[b, 1])
+            if d > best:
+                best, arg = d, c
+        dev[m], at[m], gaps[m] = best, arg, i
+        m += 1
+    return dev[:m], at[:m], gaps[:m]
+
+
+@numba.njit(cache=True)
+def _spot(q, idx, j, lo, hi, gap, clear):
+    """The index in lo..hi nearest idx[j] (the earlier of two as near) where dot j keeps
+    every rule, or idx[j]."""
+    xy = np.empty((len(idx), 2))
+    for m in range(len(idx)):
+        xy[m, 0], xy[m, 1] = q[idx[m], 0], q[idx[m], 1]
+    c0 = idx[j]
+    for d in range(0, max(c0 - lo, hi - c0) + 1):
+        for side in range(2 if d else 1):
+            c = c0 - d if side == 0 else c0 + d
+            if c < lo or c > hi:
+                continue
+            px, py = q[c, 0], q[c, 1]
+            if _crowds(px, py, xy, j, j - 1, j + 1, gap, clear):
+                continue
+            if _near_chords(px, py, xy, j - 1, j, clear):
+                continue
+            return c
+    return c0
+
+
 def _best_spot(q, idx, j, gap, clear, way=0):
     """The index nearest ``idx[j]`` between its neighbours where dot j keeps every rule
     (only on along the line for ``way`` 1, only back for -1)."""
@@ -309,19 +389,4 @@ def _best_spot(q, idx, j, gap, clear, way=0):
         lo = int(idx[j])
     elif way < 0:
         hi = int(idx[j])
-    others = np.delete(q[idx], j, axis=0)
-    order = np.argsort(np.abs(np.arange(lo, hi + 1) - idx[j]), kind="stable") + lo
-    prev, nxt = q[idx[j - 1]], q[idx[j + 1]]
-    chords = [(q[idx[i]], q[idx[i + 1]]) for i in range(len(idx) - 1) if i not in (j - 1, j)]
-    near = np.delete(np.arange(len(idx)), [j - 1, j, j + 1])
-    for c in order:
-        p = q[c]
-        if np.hypot(*(others - p).T).min() < gap:
-            continue
-        if any(_to_segment(p[None], a, b)[0] < clear for a, b in chords):
-            continue
-        if len(near) and (min(_to_segment(q[idx[near]], prev, p).min(),
-                              _to_segment(q[idx[near]], p, nxt).min()) < clear):
-            continue
-        return int(c)
-    return int(idx[j])
+    return int(_spot(q, np.asarray(idx, np.int64), j, lo, hi, float(gap), float(clear)))

@@ -307,9 +307,13 @@ def _shape_dots(path, k, line: Line, to_page, g: _Geometry, lift: bool):
             _, at = optimal_dots(path, k, gap, forced=forced, bare=spans)
             break
         except ValueError:
-            if gap <= 2 * g.radius:
+            if gap > 2 * g.radius:
+                gap = max(2 * g.radius, 0.8 * gap)      # a short line: dots closer together
+            elif k > len(forced) + 2:
+                # still too short for k dots that do not touch: as many as it can carry
+                k = max(len(forced) + 2, min(int(0.9 * k), int(arclength(path)[-1] / gap)))
+            else:
                 raise
-            gap = max(2 * g.radius, 0.8 * gap)          # a short line: dots closer together
     q, s = resample(path, 0.25)
     marks = np.unique(np.concatenate([s, at]))
     q = np.column_stack([np.interp(marks, s, q[:, 0]), np.interp(marks, s, q[:, 1])])
