@@ -163,7 +163,8 @@ MESSAGES = [
      "--book {tmp}/b.txt: the file must end in .pdf"),
     (["batch", "{photo}", "-o", "{tmp}/out", "--dots", "3"], "--dots 3: must lie in 10..2000"),
     (["make", "{photo}", "-o", "{tmp}/p.pdf", "--seed", "-5"],
-     "dotpuzzle make: argument --seed: -5 is below 0"),
+     "make: argument --seed: -5 is below 0"),
+    (["make", "{photo}", "--bogus"], "unrecognized arguments: --bogus"),
 ]
 
 

@@ -31,7 +31,7 @@ COMMANDS = {
                "book_title", *PUZZLE, *LINE, *COMMON),
               {"output": dict(required=True, metavar="OUTDIR")}),
     "serve": (commands.cmd_serve, "the web page for teachers on http://HOST:PORT/",
-              ("host", "port", "workers", "work_size", "set"), {}),
+              ("host", "port", "workers", "work_size", "set", "paper"), {}),
 }
 
 # The library's names for what the command line calls otherwise (the rest: --name).
@@ -39,8 +39,9 @@ FLAGS = {"output": "-o", "outdir": "-o", "inputs": "batch"}
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, exit 2
-        raise UsageError(f"{self.prog}: {message}")
+    def error(self, message):  # one line, exit 2; main() says "dotpuzzle: " before it
+        command = self.prog.removeprefix("dotpuzzle").strip()
+        raise UsageError(f"{command}: {message}" if command else message)
 
 
 def build_parser():
