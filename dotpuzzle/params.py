@@ -126,10 +126,22 @@ class Params:
                          "trimmed by min(this, d_trim(edge)); the paper uses lambda (25)", "line",
                          0, 1000)
     trim_end: float = _p(10.0, "", "d_trim at the two ends of the line (px)", "line", 0, 1000)
+    line_ends: str = _p("vertex", "", "the line's two ends: vertex (trimmed by trim_end, then "
+                        "carried on to the walk's end vertices, where a puzzle's first and last "
+                        "dots sit) or trimmed (left trimmed, the paper's 6.2)", "line",
+                        choices=("vertex", "trimmed"))
     corner_keep: float = _p(50.0, "", "where two drawn edges meet at a turn sharper than this, the "
                             "connecting curve passes through their vertex (degrees; 180 = never, "
                             "the paper's way)", "line", 0, 180)
     smooth_sigma: float = _p(1.5, "", "Gaussian smoothing of edge polylines (px)", "line", 0, 20)
+    edge_curves: str = _p("spline", "", "how a drawn edge is traced: spline (resampled to knots "
+                          "of the line's one Catmull-Rom spline) or polyline (its own trimmed "
+                          "polyline; Catmull-Rom only for the connecting curves, auxiliary and "
+                          "duplicate edges, the paper's 6.3)", "line",
+                          choices=("spline", "polyline"))
+    spline_alpha: float = _p(0.5, "", "Catmull-Rom knot parametrisation: 0 uniform (the "
+                             "paper's [CR74]), 0.5 centripetal (no cusps or self-loops between "
+                             "unevenly spaced knots), 1 chordal", "line", 0, 1)
     duplicate_offset: float = _p(2.5, "", "largest sideways shift of a duplicate's control "
                                  "points (px)", "line", 0, 100)
     duplicate_tolerance: float = _p(2.0, "", "polygon tolerance for a duplicate's curvature-change "
@@ -138,6 +150,11 @@ class Params:
                               "path only where they stray further than this (px)", "line", 0, 1e4)
     curl_angle: float = _p(45.0, "", "curl when arccos|o_(i-1).o_(i+2)| exceeds this (degrees, "
                            "eq. 6)", "line", 0, 90)
+    curl_neighbour: str = _p("right_angle", "", "eq. 6 where e_(i-1) or e_(i+2) is an auxiliary "
+                             "connection: right_angle (it counts as 90 degrees, so the pair "
+                             "curls) or connection (the connection's own direction where it "
+                             "meets the pair); at the line's two ends both count as 90 degrees",
+                             "line", choices=("right_angle", "connection"))
     cusp_rotation: float = _p(60.0, "", "rotation of the tip tangents of a cusp (degrees)", "line",
                               0, 89)
     curl_width: float = _p(0.35, "", "width of a curl's loop as a share of its edge length",
@@ -184,8 +201,7 @@ class Params:
             _check(f, getattr(self, f.name))
 
 
-# The paper's way, one entry per row of docs/paper.md that a parameter can select (the row
-# numbers); rows 14, 15, 17 and 19 need code paths that do not exist yet. `--paper` applies
+# The paper's way, one entry per row of docs/paper.md (the row numbers). `--paper` applies
 # these first, then `--set`.
 PAPER = {
     "sigma_c": 1.0,                  # 1: FDoG of Kang et al. 2009 (4.1)
@@ -202,8 +218,12 @@ PAPER = {
     "path_search": "classic",        # 11: Fleury with eq. 3 at each step (5.2)
     "aux_trim": 25.0,                # 12: = lam, the paper's lambda (6.2)
     "corner_keep": 180.0,            # 13: every junction trimmed
+    "line_ends": "trimmed",          # 14: the line's ends left trimmed (6.2)
+    "edge_curves": "polyline",       # 15: Catmull-Rom only on the connecting curves (6.3)
     "smooth_sigma": 0.0,             # 16: edges drawn as detected (6.3)
+    "spline_alpha": 0.0,             # 17: uniform Catmull-Rom [CR74]
     "aux_tolerance": 0.0,            # 18
+    "curl_neighbour": "connection",  # 19: eq. 6 with the connection's own direction (6.4)
 }
 
 

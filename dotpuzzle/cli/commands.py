@@ -149,4 +149,4 @@ def cmd_serve(args):
     if web.missing():
         raise UsageError(web.INSTALL_HINT)
     return web.serve(args.host, args.port, args.workers, work_size=args.work_size,
-                     sets=tuple(args.set))
+                     sets=tuple(args.set), paper=args.paper)

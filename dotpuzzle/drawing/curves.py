@@ -1,8 +1,9 @@
 """Catmull-Rom splines (Catmull & Rom 1974) and their exact cubic Bezier form.
 
-The line is drawn with centripetal Catmull-Rom splines (knot spacing |P_i - P_(i-1)|^0.5,
-Yuksel et al. 2011), which pass through every control point and, unlike the uniform kind,
-neither cusp nor overshoot where control points are unevenly spaced. Each span is a cubic,
+The line is drawn with centripetal Catmull-Rom splines by default (knot spacing
+|P_i - P_(i-1)|^0.5, Yuksel et al. 2011), which pass through every control point and, unlike
+the uniform kind of [CR74] (``spline_alpha`` 0, the paper's), neither cusp nor overshoot where
+control points are unevenly spaced. Each span is a cubic,
 converted exactly to a Bezier segment, which SVG, PDF and plotters draw natively.
 """
 from __future__ import annotations
@@ -32,7 +33,7 @@ def catmull_rom_point(p0, p1, p2, p3, s, alpha=0.5):
     return lerp(b1, b2, t[1], t[2])
 
 
-def catmull_rom_bezier(points, alpha=0.5, start_tangent=None, end_tangent=None):
+def catmull_rom_bezier(points, alpha=0.5, start_tangent=None, end_tangent=None, straight=None):
     """Cubic Bezier segments of the Catmull-Rom spline through ``points``.
 
     Parameters
@@ -44,6 +45,9 @@ def catmull_rom_bezier(points, alpha=0.5, start_tangent=None, end_tangent=None):
     start_tangent, end_tangent : array_like (2,), optional
         Directions the curve should leave the first / reach the last point in. Without them
         the end spans use a mirrored phantom point.
+    straight : ndarray of bool, shape (k - 1,), optional
+        Spans drawn as straight segments instead (a polyline inside the spline); the curved
+        spans next to them still take their neighbours as Catmull-Rom control points.
 
     Returns
     -------
@@ -54,6 +58,11 @@ def catmull_rom_bezier(points, alpha=0.5, start_tangent=None, end_tangent=None):
     if len(p) > 1:
         keep = np.ones(len(p), bool)
         keep[1:] = np.any(np.abs(np.diff(p, axis=0)) > 1e-9, axis=1)
+        if straight is not None:
+            # a kept point's span is that of the last of its run of duplicates
+            idx = np.flatnonzero(keep)
+            last = np.append(idx[1:] - 1, len(p) - 1)
+            straight = np.append(np.asarray(straight, bool), False)[last][:-1]
         p = p[keep]
     if len(p) < 2:
         return np.zeros((0, 4, 2))
@@ -79,6 +88,10 @@ def catmull_rom_bezier(points, alpha=0.5, start_tangent=None, end_tangent=None):
         / (3 * d1 * (d1 + d2))
     b2 = (d3 ** 2 * p1 - d2 ** 2 * p3 + (2 * d3 ** 2 + 3 * d3 * d2 + d2 ** 2) * p2) \
         / (3 * d3 * (d3 + d2))
+    if straight is not None and np.any(straight):
+        s = np.asarray(straight, bool)
+        b1[s] = p1[s] + (p2[s] - p1[s]) / 3
+        b2[s] = p1[s] + 2 * (p2[s] - p1[s]) / 3
     return np.stack([p1, b1, b2, p2], axis=1)
 
 

@@ -243,14 +243,20 @@ def draw_line(graph: Graph, walk: Walk, level: int, params: Params = Params(),
     # trimming (eqs. 4-5) over the steps, auxiliary connections counting as auxiliary edges
     trims = trim_distances([(s[0] == "aux", 0.0 if s[0] == "aux" else graph.lengths[s[1]])
                             for s in steps], params)
-    # the line begins and ends exactly on the walk's end vertices, at every level
-    pen = _Pen([np.asarray(graph.points[walk.start], float)])
+    # the line begins and ends exactly on the walk's end vertices, at every level; or, the
+    # paper's way, where its first and last edges are trimmed (an auxiliary connection is
+    # not trimmed: it still leaves from or reaches the vertex)
+    trimmed = params.line_ends == "trimmed"
+    open_start = trimmed and bool(steps) and steps[0][0] == "edge"
+    open_end = trimmed and bool(steps) and steps[-1][0] == "edge"
+    pen = _Pen([] if open_start else [np.asarray(graph.points[walk.start], float)])
     _draw_steps(pen, graph, steps, trims, params, rng)
-    pen.knots.append(np.asarray(graph.points[walk.end], float))
+    if not open_end:
+        pen.knots.append(np.asarray(graph.points[walk.end], float))
     if pen.jump is not None:
         pen.land(pen.knots[-1])
     pen.end_run(None, None)
-    bz = _join_runs(pen.runs, graph, walk)
+    bz = _join_runs(pen.runs, graph, walk, params.spline_alpha)
     points = flatten(bz, 1.0)
     stats = {
         "line_length": polyline_length(points),
@@ -302,7 +308,8 @@ class _Pen:
     """
 
     knots: list
-    runs: list = field(default_factory=list)      # [knots (k, 2), start tangent, end tangent]
+    runs: list = field(default_factory=list)  # [knots (k, 2), start tangent, end tangent, straight]
+    straight: list = field(default_factory=list)  # i: the current run's span i..i+1 is straight
     start_tangent: object = None                  # of the current run
     features: list = field(default_factory=list)  # (kind, x, y) of curl and cusp tips
     jumps: list = field(default_factory=list)     # knots of each auxiliary connection
@@ -315,8 +322,15 @@ class _Pen:
     def end_run(self, tangent_in, tangent_out):
         """Close the current run, reaching its last knot along ``tangent_in``; the next one
         leaves along ``tangent_out``."""
-        self.runs.append([np.array(self.knots), self.start_tangent, tangent_in])
+        self.runs.append([np.array(self.knots), self.start_tangent, tangent_in, self.straight])
         self.start_tangent = tangent_out
+        self.straight = []
+
+    def trace(self, points):
+        """Draw ``points`` as a polyline of their own: straight spans between them (6.3)."""
+        i0 = len(self.knots)
+        self.knots.extend(points)
+        self.straight.extend(range(i0, len(self.knots) - 1))
 
     def lift(self, via):
         """Draw through the knots ``via`` of an auxiliary connection, where the pencil may be
@@ -380,12 +394,41 @@ def _aux_knots(graph, run, params):
     return via[1:-1]
 
 
-def _retrace_turn(graph, steps, k, k2, fwd_dir, params):
+def _connection_directions(pen, graph, steps, trims, k, k2, params):
+    """o_(i-1) and o_(i+2) of eq. 6 where a neighbour of the retraced pair k..k2 is an
+    auxiliary connection: the connection's own direction at the pair's base vertex, towards
+    the point it comes from (the last knot drawn) or goes to (its first knot: a vertex it
+    passes, or the first point of the edge after it). None at the line's ends."""
+    e, fwd = steps[k][1], steps[k][2]
+    base_pt = np.asarray(_course(graph, e, fwd)[0], float)
+    prev_o = next_o = None
+    if k > 0 and steps[k - 1][0] == "aux" and len(pen.knots):
+        prev_o = _unit(np.asarray(pen.knots[-1], float) - base_pt)
+    if k2 + 1 < len(steps) and steps[k2 + 1][0] == "aux":
+        via = _aux_knots(graph, steps[k2 + 1][1], params)
+        if len(via):
+            to = via[0]
+        elif k2 + 2 < len(steps):
+            nxt = steps[k2 + 2]
+            p = _smooth(_course(graph, nxt[1], nxt[2]), params.smooth_sigma)
+            to = _cut(p, trims[k2 + 2][0], polyline_length(p))[0]
+        else:
+            to = graph.points[steps[k2 + 1][1][-1]]
+        next_o = _unit(np.asarray(to, float) - base_pt)
+    # a connection that starts where the pair does has no direction
+    return tuple(None if o is None or not o.any() else o for o in (prev_o, next_o))
+
+
+def _retrace_turn(pen, graph, steps, trims, k, k2, fwd_dir, params):
     """Eq. 6 at the edge of steps k..k2 retraced: whether it is a curl, the side it loops
     to, and the tangents in and out of its tip."""
     nrm = _normal(fwd_dir)
     prev_o = _direction_at(graph, steps[k - 1], False) if k > 0 else None
     next_o = _direction_at(graph, steps[k2 + 1], True) if k2 + 1 < len(steps) else None
+    if params.curl_neighbour == "connection":
+        aux_prev, aux_next = _connection_directions(pen, graph, steps, trims, k, k2, params)
+        prev_o = aux_prev if prev_o is None else prev_o
+        next_o = aux_next if next_o is None else next_o
     if prev_o is not None and next_o is not None:
         dot = abs(float(prev_o @ next_o))
         ang = math.degrees(math.acos(min(1.0, dot)))
@@ -411,7 +454,8 @@ def _draw_retrace(pen, graph, steps, trims, base, k, k2, params):
     back_leg = _cut(p[::-1], 0.0, polyline_length(p) - t_end)
     tip = p[-1]
     fwd_dir = _unit(p[-1] - _cut(p, max(0.0, polyline_length(p) - 8.0), polyline_length(p))[0])
-    curl, nrm, tan_in, tan_out = _retrace_turn(graph, steps, k, k2, fwd_dir, params)
+    curl, nrm, tan_in, tan_out = _retrace_turn(pen, graph, steps, trims, k, k2, fwd_dir,
+                                               params)
     length = polyline_length(p)
     width = min(params.curl_width * length, params.lam) if curl \
         else min(0.5 * params.curl_width * length, params.lam)
@@ -452,6 +496,8 @@ def _draw_edge(pen, graph, steps, trims, base, k, pair_at, params, rng):
     if base[e] in pen.seen:
         pen.knots.extend(_duplicate_knots(seg, params, rng))
         pen.retraced += graph.lengths[e]
+    elif params.edge_curves == "polyline":
+        pen.trace(simplify(seg, 1e-6))    # as detected: only collinear points dropped
     else:
         pen.knots.extend(resample(seg, KNOT_SPACING)[0])
     pen.seen.add(base[e])
@@ -472,14 +518,20 @@ def _duplicate_knots(seg, params, rng):
     return ctrl
 
 
-def _join_runs(runs, graph, walk):
-    """The runs' Catmull-Rom splines as one sequence of Bezier segments, each run continuing
-    from where the previous one ended (a shared tip knot)."""
+def _join_runs(runs, graph, walk, alpha=0.5):
+    """The runs' Catmull-Rom splines (``alpha``: 0 uniform, 0.5 centripetal) as one sequence
+    of Bezier segments, each run continuing from where the previous one ended (a shared tip
+    knot); spans marked straight (edges traced as polylines) are straight segments."""
     beziers = []
-    for i, (kn, t_start, t_end) in enumerate(runs):
+    for i, (kn, t_start, t_end, straight) in enumerate(runs):
         if i > 0:
             kn = np.vstack([runs[i - 1][0][-1:], kn])
-        bz = catmull_rom_bezier(kn, 0.5, t_start, t_end)
+            straight = [j + 1 for j in straight]
+        mask = None
+        if straight:
+            mask = np.zeros(max(len(kn) - 1, 0), bool)
+            mask[straight] = True
+        bz = catmull_rom_bezier(kn, alpha, t_start, t_end, straight=mask)
         if len(bz):
             beziers.append(bz)
     if beziers:

@@ -186,7 +186,7 @@ class _LogAndHeaders:
 
 
 def create_app(workers=None, queue=None, timeout=60.0, work_size=1024, max_upload=MAX_UPLOAD,
-               tmp_root=None, allowed_hosts=None, warm=True, sets=()) -> Starlette:
+               tmp_root=None, allowed_hosts=None, warm=True, sets=(), paper=False) -> Starlette:
     """The web app (start it with uvicorn, or :func:`dotpuzzle.web.serve`).
 
     Parameters
@@ -197,6 +197,9 @@ def create_app(workers=None, queue=None, timeout=60.0, work_size=1024, max_uploa
         The long side photos are processed at (the CLI's ``--work-size``; default 1024).
     sets : list of str
         Parameter overrides for every puzzle, ``NAME=VALUE`` as the CLI's ``--set``.
+    paper : bool
+        The paper's parameters and algorithms for every puzzle (``--paper``, docs/paper.md):
+        :func:`dotpuzzle.params.paper_sets` go before ``sets``, which still win.
     max_upload : int
         Bytes one request may upload.
     tmp_root : path, optional
@@ -206,6 +209,8 @@ def create_app(workers=None, queue=None, timeout=60.0, work_size=1024, max_uploa
         Host headers to answer (a guard against DNS rebinding on loopback); default any.
     """
     from .. import api
+    from ..params import paper_sets
+    sets = (paper_sets() if paper else ()) + tuple(sets)
     api.params_from(sets)                    # a bad --set is refused before anything starts
     pool = Pool(workers, queue, timeout, warm)
 

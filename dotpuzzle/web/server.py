@@ -50,8 +50,11 @@ def _logging():
 
 
 def serve(host: str = "127.0.0.1", port: int = 8000, workers: int | None = None,
-          work_size: int = 1024, timeout: float = 60.0, sets=()) -> int:
+          work_size: int = 1024, timeout: float = 60.0, sets=(), paper: bool = False) -> int:
     """Serve the page until interrupted; returns the exit status (0).
+
+    ``paper``: every puzzle with the paper's parameters and algorithms (``--paper``,
+    docs/paper.md), ``sets`` still winning.
 
     Raises
     ------
@@ -64,7 +67,7 @@ def serve(host: str = "127.0.0.1", port: int = 8000, workers: int | None = None,
     from .. import api
     if workers is not None and not 1 <= workers <= MAX_WORKERS:
         raise UsageError(f"must lie in 1..{MAX_WORKERS}", param="workers", value=workers)
-    api.params_from(sets)                    # a bad --set: one line, before the port is taken
+    api.params_from(sets, paper=paper)       # a bad --set: one line, before the port is taken
     _check_port(host, port)
     _logging()
     loopback = is_loopback(host)
@@ -72,7 +75,8 @@ def serve(host: str = "127.0.0.1", port: int = 8000, workers: int | None = None,
         print(f"dotpuzzle: warning: serving on {host}:{port} to the network; the page has no "
               f"login, so anyone who can reach it can use it", file=sys.stderr)
     app = create_app(workers=workers or default_workers(), work_size=work_size, timeout=timeout,
-                     allowed_hosts=LOOPBACK_NAMES if loopback else None, sets=sets)
+                     allowed_hosts=LOOPBACK_NAMES if loopback else None, sets=sets,
+                     paper=paper)
     shown = f"[{host}]" if ":" in host else host
     print(f"dotpuzzle: the page is on http://{shown}:{port}/ (Ctrl+C stops it)", file=sys.stderr,
           flush=True)
