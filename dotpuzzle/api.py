@@ -39,6 +39,7 @@ class Drawing:
     timings: dict = field(default_factory=dict, compare=False)
     ends: tuple | None = None       # the custom endpoints given, in working pixels
     subject: object = None          # the Subject a puzzle of it draws (make), if any
+    details: tuple = ()             # given details printed as thin lines (working pixels)
 
     @property
     def levels(self) -> int:
@@ -309,7 +310,8 @@ def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = N
     pz = layout_puzzle(line, drawing.to_source, tpl, k, title, page, seed, gutters, t,
                        frame=drawing.frame if span is not None else None,
                        orientation=orientation, placement=drawing.params.dot_placement,
-                       jumps=jumps, source_size=(ph.width, ph.height))
+                       jumps=jumps, source_size=(ph.width, ph.height),
+                       details=source.details)
     pz = replace(pz, stats={**pz.stats, **_line_stats(source, line)},
                  subject=subject_json(subject, ph))
     drawing.timings.update({key: drawing.timings.get(key, 0.0) + v for key, v in t.items()})
@@ -365,7 +367,8 @@ def subject_drawing(drawing: Drawing, subject, k: int, level: int, template, pag
                     orientation=None) -> Drawing:
     """The drawing of a puzzle of ``k`` dots: the subject's outline and inner contours up to
     ``level``, as many as the dots can draw at ``params.detail_tolerance_mm`` on the page,
-    walked into one line with the drawing's custom ends."""
+    walked into one line with the drawing's custom ends; with the template's given details
+    (:func:`~dotpuzzle.subject.contours.given_details`) in ``details``."""
     from .puzzle.layout import picture_scale
     from .subject.contours import subject_contours
 
@@ -375,9 +378,10 @@ def subject_drawing(drawing: Drawing, subject, k: int, level: int, template, pag
         subject = _whole_photo(h, w)
     x0, y0, x1, y1 = subject.bbox
     mm_per_px = picture_scale(template, (x1 - x0, y1 - y0), page, orientation)
-    chosen = subject_contours(drawing.edges, subject.mask, k,
-                              params.detail_tolerance_mm / mm_per_px, level,
-                              snap_px=params.outline_snap)
+    chosen, details = subject_contours(drawing.edges, subject.mask, k,
+                                       params.detail_tolerance_mm / mm_per_px, level,
+                                       snap_px=params.outline_snap,
+                                       details=template.given_details)
     if not chosen.segments:
         return drawing
     t = Timings()
@@ -387,7 +391,7 @@ def subject_drawing(drawing: Drawing, subject, k: int, level: int, template, pag
     # always joined directly, by a jump, never by duplicating contour edges
     path = find_path(graph, replace(params, kappa=1.0, epsilon=10000.0), start, end, t)
     return Drawing(photo=ph, params=params, edges=chosen, contour_graph=graph, path=path,
-                   timings=dict(t), ends=drawing.ends)
+                   timings=dict(t), ends=drawing.ends, details=details)
 
 
 def default_title(path) -> str:
@@ -702,6 +706,8 @@ def result_json(drawing: Drawing, line: Line | None = None, puzzle=None, timings
     for d, lifted in zip(out["dots"], puzzle.lifted):
         if lifted:
             d["jump"] = True
+    # given details: thin lines printed on the worksheet, no dots of their own (page mm)
+    out["details"] = [_pts(d, 3) for d in puzzle.details_mm]
     return out
 
 

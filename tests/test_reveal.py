@@ -54,6 +54,11 @@ def test_exactly_k_dots_on_the_subject(photo, difficulty, k):
     # every dot lies on the picture's contours: none on the texture around it
     assert off_shape(to_photo(pz, pz.dots)).max() <= 6
     assert pz.stats["fidelity_p95_mm"] <= (4.0 if difficulty == "easy" else 2.0)
+    # the photo's whole frame lies on the page (the contract's picture_mm), the line in it
+    x0, y0, x1, y1 = pz.picture_mm
+    pw, ph = pz.layout.size_mm
+    assert 0 <= x0 < x1 <= pw and 0 <= y0 < y1 <= ph
+    assert np.all(pz.path_mm >= [x0, y0]) and np.all(pz.path_mm <= [x1, y1])
 
 
 def test_the_eye_comes_with_enough_dots_and_jumps_lift(photo):
@@ -107,10 +112,38 @@ def test_bad_subject_names_the_option(photo):
 
 
 def test_a_line_too_short_for_its_dots_gets_fewer_not_an_error(photo):
-    # the disc and its eye carry about 1000 mm of line on the page: 1000 dots cannot lie
+    # the disc and its eye carry a few hundred mm of line on the page: 1000 dots cannot lie
     # 2 radii apart on it, so the puzzle takes as many as fit, and says how many it was asked
     _, pz = make(photo, dots=1000, work_size=0)
     assert pz.stats["dots_asked"] == 1000
-    assert 300 <= pz.n_dots < 1000
+    room = np.hypot(*np.diff(pz.path_mm, axis=0).T).sum() / (2 * pz.dot_radius_mm)
+    assert 0.6 * room <= pz.n_dots <= room + 1 < 1000
     gaps = np.hypot(*np.diff(pz.dots, axis=0).T)
     assert gaps.min() >= 2 * pz.dot_radius_mm - 1e-6
+
+
+def test_an_eye_too_small_for_the_dots_is_a_given_detail(photo, tmp_path):
+    from dataclasses import replace as _replace
+    from dotpuzzle.puzzle.page import svg_text
+    from dotpuzzle.puzzle.template import load_template
+    d, few = make(photo, dots=12, work_size=0)
+    # the outline takes the 12 dots; the eye is printed as one thin closed line round it
+    assert len(few.details_mm) == 1
+    eye = to_photo(few, few.details_mm[0])
+    assert off_shape(eye).max() <= 6
+    assert np.all(np.hypot(*(eye - [CX, CY]).T) < R - 30)           # the eye's, not the rim's
+    assert np.hypot(*(eye[0] - eye[-1])) <= 0.25 * np.hypot(*np.diff(eye, axis=0).T).sum()
+    js = result_json(d, puzzle=few)
+    assert len(js["details"]) == 1 and len(js["details"][0]) == len(few.details_mm[0])
+    assert svg_text(few).count("<polyline") == 1
+    # numbers keep off it
+    x0, y0 = few.details_mm[0].min(axis=0)
+    x1, y1 = few.details_mm[0].max(axis=0)
+    for b in few.labels:
+        assert b[2] < x0 or b[0] > x1 or b[3] < y0 or b[1] > y1
+    # with dots enough the eye is drawn by dots, not given; a template can turn details off
+    _, many = make(photo, dots=60, work_size=0)
+    assert many.details_mm == ()
+    off = _replace(load_template("classroom"), given_details=0)
+    _, none = make(photo, dots=12, work_size=0, template=off)
+    assert none.details_mm == () and result_json(d, puzzle=none)["details"] == []

@@ -45,9 +45,9 @@ def test_the_outline_snaps_onto_the_photo_contour(disc_with_eye):
 
 def test_budget_outline_first_then_the_eye(disc_with_eye):
     edges, disc, eye = disc_with_eye
-    small = subject_contours(edges, disc, 12, 2.0)
+    small, _ = subject_contours(edges, disc, 12, 2.0)
     assert len(small.segments) == 1 and small.closed[0]
-    big = subject_contours(edges, disc, 80, 2.0)
+    big, _ = subject_contours(edges, disc, 80, 2.0)
     assert len(big.segments) >= 2
     inner = np.vstack(big.segments[1:])
     # the inner contour chosen is the eye's, inside the disc and away from its rim
@@ -58,7 +58,7 @@ def test_budget_outline_first_then_the_eye(disc_with_eye):
 
 def test_whole_photo_has_no_outline(disc_with_eye):
     edges, _, _ = disc_with_eye
-    out = subject_contours(edges, np.ones(edges.shape, bool), 60, 2.0)
+    out, _ = subject_contours(edges, np.ones(edges.shape, bool), 60, 2.0)
     assert len(out.segments) >= 1
     # no frame drawn round the photo: every chosen point is a point of the photo's segments
     known = {tuple(p) for s in edges.segments for p in np.round(s, 6)}

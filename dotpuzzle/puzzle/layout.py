@@ -62,6 +62,7 @@ class Puzzle:
     jumps: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))  # per dot
     picture_mm: tuple = ()     # x0, y0, x1, y1: where the photo's frame lies on the page
     subject: dict = field(default_factory=dict)   # how the drawing's subject was chosen
+    details_mm: tuple = ()     # given details, (k, 2) polylines printed as thin lines
 
     @property
     def n_dots(self) -> int:
@@ -107,7 +108,8 @@ def page_layout(template: Template, page: str | None = None, gutter_left: float 
                   picture=(left, y, w - right, bottom - 1.0), footer_baseline=footer)
 
 
-def _choose_layout(line, to_source, template, page, gutters, orientation, frame):
+def _choose_layout(line, to_source, template, page, gutters, orientation, frame,
+                   source_size=None):
     orientation = orientation or template.orientation
     if orientation not in ("auto", "portrait", "landscape"):
         raise UsageError("choose auto, portrait or landscape", param="orientation",
@@ -118,7 +120,8 @@ def _choose_layout(line, to_source, template, page, gutters, orientation, frame)
     best = None
     for landscape in (False, True):
         lay = page_layout(template, page, *gutters, landscape=landscape)
-        _, scale = fit_line(line, to_source, lay.picture, inset, frame)
+        _, scale = fit_line(line, to_source, lay.picture, inset, frame, source_size,
+                            lay.size_mm)
         if best is None or scale > best[0] * 1.05:    # portrait unless clearly better
             best = (scale, lay)
     return best[1]
@@ -151,11 +154,15 @@ def picture_scale(template: Template, size, page: str | None = None,
     return best
 
 
-def fit_line(line: Line, to_source, picture, inset, frame=None):
+def fit_line(line: Line, to_source, picture, inset, frame=None, photo_size=None,
+             page_size=None):
     """The map working px -> page mm that makes the line fill ``picture`` less ``inset``.
 
     ``frame`` (x0, y0, x1, y1 in photo pixels), when given, is fitted instead of the line's own
-    extent, so that puzzles of one photo at several levels share one scale and place.
+    extent, so that puzzles of one photo at several levels share one scale and place. With
+    ``photo_size`` (w, h px) and ``page_size`` (w, h mm), the photo's whole frame stays on the
+    page too (the contract's ``picture_mm``): a subject that is a small part of its photo is
+    enlarged only as far as that allows, and moved off centre first where that is enough.
 
     Returns
     -------
@@ -170,22 +177,32 @@ def fit_line(line: Line, to_source, picture, inset, frame=None):
     else:
         lo, hi = np.asarray(frame[:2], float), np.asarray(frame[2:], float)
     x0, y0, x1, y1 = picture
-    aw, ah = (x1 - x0) - 2 * inset, (y1 - y0) - 2 * inset
+    a0 = np.array([x0 + inset, y0 + inset])
+    a1 = np.array([x1 - inset, y1 - inset])
     span = np.maximum(hi - lo, 1e-9)
-    s = min(aw / span[0], ah / span[1])
-    off = np.array([x0 + inset + (aw - s * span[0]) / 2, y0 + inset + (ah - s * span[1]) / 2])
+    s = float(np.min((a1 - a0) / span))
+    if photo_size is not None and page_size is not None:
+        size, paper = np.asarray(photo_size, float), np.asarray(page_size, float)
+        # photo pixel 0 at o: o + s lo >= a0, o + s hi <= a1, o >= 0, o + s w <= paper
+        s = float(min(s, np.min((paper - a0) / np.maximum(size - lo, 1e-9)),
+                      np.min(a1 / np.maximum(hi, 1e-9)), np.min(paper / size)))
+        centred = a0 + ((a1 - a0) - s * span) / 2 - s * lo
+        o = np.clip(centred, np.maximum(a0 - s * lo, 0.0), np.minimum(a1 - s * hi, paper - s * size))
+        off = o + s * lo
+    else:
+        off = a0 + ((a1 - a0) - s * span) / 2
 
     def to_page(xy):
         xy = np.asarray(xy, float)
         return ((to_source(xy.reshape(-1, 2)) - lo) * s + off).reshape(xy.shape)
-    return to_page, float(s)
+    return to_page, s
 
 
 def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str = "",
                   page: str | None = None, seed: int = 0, gutters=(0.0, 0.0),
                   timings: Timings | None = None, frame=None,
                   orientation: str | None = None, placement: str = "shape",
-                  jumps: str = "draw", source_size=None) -> Puzzle:
+                  jumps: str = "draw", source_size=None, details=()) -> Puzzle:
     """Dots and numbers for ``line`` on a page.
 
     Parameters
@@ -218,19 +235,26 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
     source_size : (w, h), optional
         The photo's size in its own pixels, for ``picture_mm`` (where its frame lies on the
         page); default the line's extent.
+    details : sequence of ndarray, shape (k, 2)
+        Given details (working pixels): printed as thin lines, kept clear of the numbers.
     """
     t = timings if timings is not None else Timings()
     register_fonts()
-    lay = _choose_layout(line, to_source, template, page, gutters, orientation, frame)
+    lay = _choose_layout(line, to_source, template, page, gutters, orientation, frame,
+                         source_size)
     g = _Geometry.of(template)
-    to_page, scale = fit_line(line, to_source, lay.picture, g.inset, frame)
+    to_page, scale = fit_line(line, to_source, lay.picture, g.inset, frame, source_size,
+                              lay.size_mm)
     line_mm = to_page(line.beziers)
     path = flatten(line_mm, 0.25)
+    details_mm = tuple(to_page(np.asarray(d, float)) for d in details)
     if placement == "shape":
         with t("dots"):
             path, q, idx, jump = _shape_dots(path, k, line, to_page, g, jumps == "lift")
         with t("labels"):
-            boxes, placed, fpt = _fit_labels(q, idx, lay, g, template, seed)
+            # numbers keep off the given details as off the line
+            printed = np.vstack([q] + [resample(d, 0.25)[0] for d in details_mm])
+            boxes, placed, fpt = _fit_labels(q, idx, lay, g, template, seed, printed)
     else:
         with t("dots"):
             feats = to_page(np.array([[fx, fy] for _, fx, fy in line.features]).reshape(-1, 2))
@@ -252,7 +276,8 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
     return Puzzle(title=title, template=template, layout=lay, line_mm=line_mm, path_mm=path,
                   dots=q[idx], labels=boxes, colors=colors, dot_radius_mm=g.radius,
                   label_font_pt=fpt, level=line.level, stats=stats, jumps=jump,
-                  picture_mm=_picture_mm(to_page, to_source, source_size, line))
+                  picture_mm=_picture_mm(to_page, to_source, source_size, line),
+                  details_mm=details_mm)
 
 
 @dataclass(frozen=True)
@@ -286,7 +311,7 @@ def _picture_mm(to_page, to_source, source_size, line):
         source_size = to_source(line.points).max(axis=0)
     x0, y0 = pa - sa * per_px
     x1, y1 = np.array([x0, y0]) + np.asarray(source_size, float) * per_px
-    return tuple(round(float(v), 3) for v in (x0, y0, x1, y1))
+    return tuple(round(float(v), 3) + 0.0 for v in (x0, y0, x1, y1))     # no -0.0
 
 
 def _shape_dots(path, k, line: Line, to_page, g: _Geometry, lift: bool):
@@ -392,14 +417,16 @@ def _label_sizes(n, fpt):
                      for i in range(1, n + 1)])
 
 
-def _fit_labels(q, idx, lay, g: _Geometry, template: Template, seed):
+def _fit_labels(q, idx, lay, g: _Geometry, template: Template, seed, printed=None):
     """Numbers for every dot: at the template's size, else smaller, down to
-    :data:`MIN_LABEL_PT`, until all are placed and at most 2% lie on the hidden line."""
+    :data:`MIN_LABEL_PT`, until all are placed and at most 2% lie on the hidden line (or on
+    the ``printed`` points, default the line ``q``)."""
     fpt = template.label_font_pt
+    printed = q if printed is None else printed
     best = None
     while True:
         boxes, placed, on_line = place_labels(q[idx], _label_sizes(len(idx), fpt), g.radius,
-                                              lay.picture, q, 0.25,
+                                              lay.picture, printed, 0.25,
                                               {0: g.marker, len(idx) - 1: g.marker}, seed)
         bad = int((~placed).sum()) + int((on_line & placed).sum())
         if best is None or bad < best[0]:

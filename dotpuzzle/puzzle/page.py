@@ -119,11 +119,31 @@ def _markers(pg, p: Puzzle, gray=0.0, width=0.35):
         c.setDash()
 
 
+DETAIL_MM, DETAIL_GRAY = 0.3, 0.15      # given details: thin, dark enough to print
+
+
+def _details(pg, p: Puzzle):
+    """The given details, as printed dot-to-dot books give an eye: thin lines, no dots."""
+    c = pg.c
+    c.setStrokeGray(DETAIL_GRAY)
+    c.setLineWidth(DETAIL_MM * MM)
+    c.setLineCap(1)
+    c.setLineJoin(1)
+    for d in p.details_mm:
+        path = c.beginPath()
+        path.moveTo(*pg.xy(*d[0]))
+        for xy in d[1:]:
+            path.lineTo(*pg.xy(*xy))
+        c.drawPath(path, stroke=1, fill=0)
+    c.setStrokeGray(0)
+
+
 def draw_worksheet(c, p: Puzzle, title=None, page_number=None):
-    """Page 1: dots and numbers only."""
+    """Page 1: dots and numbers, and the given details."""
     register_fonts()
     pg = _Page(c, p.layout.size_mm[1])
     _header(pg, p, p.title if title is None else title)
+    _details(pg, p)
     r = p.dot_radius_mm
     c.setFillGray(0)
     for x, y in p.dots:
@@ -168,6 +188,7 @@ def draw_key(c, p: Puzzle, title=None, page_number=None):
         for seg in bz:
             path.curveTo(*pg.xy(*seg[1]), *pg.xy(*seg[2]), *pg.xy(*seg[3]))
         c.drawPath(path, stroke=1, fill=0)
+    _details(pg, p)
     c.setStrokeGray(0)
     c.setLineWidth(0.6 * MM)
     for run in strokes(p):
@@ -233,6 +254,9 @@ def svg_text(p: Puzzle) -> str:
            f'<text x="{w / 2:.2f}" y="{p.layout.instructions_baseline:.2f}" text-anchor="middle" '
            f'font-size="{t.text_font_pt * PT_MM:.2f}">{_esc(instructions(p))}</text>',
            '<g fill="#000">']
+    out[-1:-1] = [f'<polyline points="{" ".join(f"{x:.2f},{y:.2f}" for x, y in d)}" fill="none" '
+                  f'stroke="#262626" stroke-width="{DETAIL_MM}" stroke-linecap="round" '
+                  f'stroke-linejoin="round"/>' for d in p.details_mm]
     out += [f'<circle cx="{x:.2f}" cy="{y:.2f}" r="{r:.2f}"/>' for x, y in p.dots]
     out.append("</g>")
     x, y = p.dots[0]
@@ -267,6 +291,9 @@ def png_bytes(p: Puzzle, dpi=150, key=False) -> bytes:
     d.text((w / 2 * k, p.layout.instructions_baseline * k), instructions(p, key),
            fill="black", font=reg, anchor="ms")
     r = p.dot_radius_mm * k
+    for dl in p.details_mm:
+        d.line([tuple(q * k) for q in dl], fill=(38, 38, 38), width=max(1, round(DETAIL_MM * k)),
+               joint="curve")
     if key:
         pts = [tuple(q * k) for q in p.path_mm]
         d.line(pts, fill=(184, 184, 184), width=max(1, round(0.3 * k)), joint="curve")

@@ -41,6 +41,7 @@ class Template:
     dot_radius_mm: float = 0.9
     label_font_pt: float = 12.0
     hundreds_colors: tuple = ("#000000",)
+    given_details: int = 3
 
     @property
     def page_size_mm(self):
@@ -71,6 +72,8 @@ _FIELDS = {
                        "must be a number of mm in [0.2, 3]"),
     "dots.label_font_pt": ("label_font_pt", float, lambda v: 7 <= v <= 24,
                            "must be a number in [7, 24] (7 pt is the smallest that prints clearly)"),
+    "dots.given_details": ("given_details", int, lambda v: 0 <= v <= 10,
+                           "must be a whole number in 0..10"),
     "dots.hundreds_colors": ("hundreds_colors", list,
                              lambda v: len(v) >= 1 and all(isinstance(c, str) and _COLOR.match(c)
                                                            for c in v),

@@ -11,9 +11,13 @@ picture. So the puzzle's drawing is chosen to fit the dots (a budget of turns, n
    its outline, ranked by significance (length over level, the measure puzzles already use);
 3. the budget: a contour costs the vertices of its Douglas-Peucker polygon at ``tolerance_px``
    (what the dots need to draw it that closely); the outline first, then inner contours in
-   rank order while the total stays within K.
+   rank order while the total stays within K;
+4. given details, as printed dot-to-dot books have them: a few small closed contours left
+   over (an eye, a nostril, a wheel's hub), too small for dots of their own, clear of the
+   chosen ones; the page prints them as thin lines (:func:`given_details`).
 
-The result is an :class:`~dotpuzzle.image.edges.Edges` of those contours, for the walk stage.
+The result is an :class:`~dotpuzzle.image.edges.Edges` of those contours, for the walk stage,
+and the details.
 """
 from __future__ import annotations
 
@@ -105,7 +109,7 @@ def turn_cost(poly, tolerance_px) -> int:
 
 
 def subject_contours(edges: Edges, mask, dots, tolerance_px, level=None, snap_px=3.0,
-                     margin_px=5.0, min_px=None) -> Edges:
+                     margin_px=5.0, min_px=None, details=0):
     """The contours a puzzle of ``dots`` dots draws: the subject's outline and inner lines.
 
     Parameters
@@ -124,11 +128,15 @@ def subject_contours(edges: Edges, mask, dots, tolerance_px, level=None, snap_px
         See :func:`mask_outline` and :func:`inner_pieces`.
     min_px : float, optional
         Shortest inner contour; default three tolerances (a shorter one draws as a dot or two).
+    details : int
+        At most this many given details (:func:`given_details`); none for the whole photo.
 
     Returns
     -------
-    Edges
+    chosen : Edges
         The chosen contours, outline first (level 1), inner ones with their own levels.
+    details : tuple of ndarray, shape (k, 2)
+        The given details (working pixels).
     """
     mask = np.asarray(mask, bool)
     level = edges.n_levels if level is None else int(level)
@@ -142,7 +150,58 @@ def subject_contours(edges: Edges, mask, dots, tolerance_px, level=None, snap_px
     lv = np.concatenate([np.ones(len(outline), int), chosen_levels]).astype(edges.levels.dtype)
     closed = np.array([True] * len(outline)
                       + [bool(np.array_equal(p[0], p[-1])) for p in chosen], bool)
-    return Edges(segments=segs, levels=lv, closed=closed, maps=edges.maps, shape=edges.shape)
+    given = () if whole or not details else \
+        given_details(pieces, levels, segs, tolerance_px, details)
+    return Edges(segments=segs, levels=lv, closed=closed, maps=edges.maps,
+                 shape=edges.shape), given
+
+
+def given_details(pieces, levels, drawn, tolerance_px, most=3, max_dots=8):
+    """Small closed contours that name a subject without dots of their own (an eye, a
+    nostril), printed as thin lines on the worksheet, as printed dot-to-dot books do.
+
+    A detail is an inner contour not drawn by the dots that closes on itself (its ends
+    within a quarter of its length), would need at most ``max_dots`` dots, is at least four
+    tolerances long (a shorter one prints as a speck) and lies at least three tolerances from
+    every ``drawn`` contour (so that no dot or chord touches it and it is not mistaken for
+    the line). The ``most`` of them that rank highest, by length over level, as the inner
+    contours are ranked.
+
+    Parameters
+    ----------
+    pieces : sequence of ndarray, shape (k, 2)
+        The inner contours (:func:`inner_pieces`).
+    levels : ndarray of int
+        Their levels.
+    drawn : sequence of ndarray
+        The contours the dots draw.
+    tolerance_px : float
+    most, max_dots : int
+
+    Returns
+    -------
+    tuple of ndarray, shape (k, 2)
+    """
+    if not len(pieces) or most <= 0:
+        return ()
+    tree = cKDTree(np.vstack(drawn)) if len(drawn) else None
+    found = []
+    for i in np.argsort(-np.array([length(p) for p in pieces]) / np.maximum(levels, 1),
+                        kind="stable"):
+        p = np.asarray(pieces[i], float)
+        n = length(p)
+        if n < 4 * tolerance_px:
+            continue
+        if np.hypot(*(p[-1] - p[0])) > 0.25 * n or turn_cost(p, tolerance_px) > max_dots:
+            continue
+        near = [tree] if tree is not None else []
+        near += [cKDTree(f) for f in found]
+        if any(t.query(p)[0].min() < 3 * tolerance_px for t in near):
+            continue
+        found.append(p)
+        if len(found) == most:
+            break
+    return tuple(found)
 
 
 def _by_rank(pieces, levels, budget, tolerance_px, drawn=()):
