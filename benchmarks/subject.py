@@ -15,6 +15,16 @@
 - ``--runs``: timing runs per photo on the first five photos (median reported).
 - ``--set``: a keyword of ``find_subject`` (size, segments, iterations, gamma, prior,
   pixel_iterations).
+- ``--candidates``: instead, the study of docs/subject.md's third round on the photos with
+  ground truth: several candidate masks per photo (today's cut; GrabCut seeded at 0.7 and 1.4
+  x Otsu; GrabCut in the middle 90% and 70% rectangles, with and without the saliency prior;
+  from each of the three most salient connected regions, in their box; a second subject with
+  the first forbidden), each candidate's IoU per half and the oracle of choosing per photo,
+  and, for each selection score computed from the photo alone (how much of the outline lies
+  on strong edges, compactness, solidity, distance from the centre, colour separation of
+  inside and outside, saliency contrast, area), the rule "take candidate X instead of
+  today's when its score exceeds today's by t", t fitted on the tuning half and applied to
+  the held-out half.
 """
 from __future__ import annotations
 
@@ -26,9 +36,14 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw
 from scipy import ndimage as ndi
+from skimage.morphology import convex_hull_image
 
+from dotpuzzle.image.lab import rgb_to_lab_planes
 from dotpuzzle.image.load import load_photo
-from dotpuzzle.subject import find_subject, subject_mask
+from dotpuzzle.subject import find_subject, graphcut, subject_mask
+from dotpuzzle.subject.find import BOX_MARGIN, _box_around, _shrink, _threshold, saliency_map
+from dotpuzzle.subject.mask import clean_mask, judge, resize_mask
+from dotpuzzle.subject.superpixels import superpixels
 
 THUMB = 150          # the long side of a thumbnail, pixels
 
@@ -91,9 +106,12 @@ def main(argv=None):
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--set", action="append")
     ap.add_argument("-v", action="store_true", help="one line a photo")
+    ap.add_argument("--candidates", action="store_true", help="the candidate-selection study")
     args = ap.parse_args(argv)
     opts = _options(args.set)
     photos = sorted(p for p in args.images.iterdir() if p.suffix.lower() in (".jpg", ".png"))
+    if args.candidates:
+        return candidate_study(photos, args.truth)
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
     ious, fallbacks, thumbs, times = {}, [], [], []
@@ -147,6 +165,148 @@ def _halves(ious):
         v = np.array([ious[i] for i in half])
         parts.append(f"{name} {len(v)}: mean IoU {v.mean():.3f}, >= 0.5: {(v >= 0.5).sum()}")
     return "halves: " + "; ".join(parts)
+
+
+# --- the candidate-selection study (docs/subject.md, third round) ---------------------------
+
+SCORES = ("edge", "strong", "compact", "solid", "centre", "separation", "likelihood",
+          "contrast", "area")
+
+
+def _cut(lab, regions, pairs, init, prior, box=None):
+    """GrabCut as ``subject_mask`` runs it: superpixels, then 2 iterations on pixels (of
+    ``box``, where everything outside ``box`` is background; else of the cut's box + 20%)."""
+    forbid = None if box is None else ~box
+    cut = clean_mask(graphcut.grabcut(lab, init, regions.labels, pairs, prior=prior,
+                                      forbid_fg=forbid, band=0))
+    if not cut.any():
+        return cut
+    free = _box_around(cut, BOX_MARGIN) if box is None else box
+    return clean_mask(graphcut.grabcut_pixels(lab, cut, pairs, free, prior=prior))
+
+
+def candidates(lab, regions, pairs, sal):
+    """The candidate masks of one photo at the stage's size, by name (empty ones left out)."""
+    h, w = sal.shape
+    t = _threshold(sal)
+    out = {"today": _cut(lab, regions, pairs, sal > t, sal)}
+    for f in (0.7, 1.4):
+        out[f"otsu x{f}"] = _cut(lab, regions, pairs, sal > f * t, sal)
+    for share in (0.9, 0.7):
+        box = np.zeros((h, w), bool)
+        my, mx = int((1 - share) / 2 * h), int((1 - share) / 2 * w)
+        box[my:h - my, mx:w - mx] = True
+        out[f"rect {share:.0%}"] = _cut(lab, regions, pairs, box, None, box)
+        out[f"rect {share:.0%} + saliency"] = _cut(lab, regions, pairs, box, sal, box)
+    pieces, n = ndi.label(sal > t, np.ones((3, 3), bool))
+    order = np.argsort(-ndi.sum(sal, pieces, np.arange(1, n + 1)))[:3] if n else []
+    for k, c in enumerate(order):
+        piece = pieces == c + 1
+        if piece.sum() >= 0.005 * h * w:
+            out[f"salient region {k + 1}"] = _cut(lab, regions, pairs, piece, sal,
+                                                  _box_around(piece, 0.25))
+    if out["today"].any():
+        # a second subject: today's forbidden, the saliency rescaled to what is left
+        grown = ndi.binary_dilation(out["today"], iterations=3)
+        rest = _threshold(sal[~grown])
+        p = np.where(grown, 0.0, np.clip(0.5 * sal / max(rest, 1e-6), 0, 1))
+        if ((sal > rest) & ~grown).sum() > 50:
+            out["second subject"] = _cut(lab, regions, pairs, (sal > rest) & ~grown, p, ~grown)
+    return {k: m for k, m in out.items() if m.any() and not m.all()}
+
+
+def scores(sal, mask, gradient, colours, index):
+    """The selection scores of one candidate, computed from the photo alone."""
+    h, w = mask.shape
+    edge = mask & ~ndi.binary_erosion(mask, border_value=1)
+    edge[0] = edge[-1] = False                    # where the frame cuts it is no edge
+    edge[:, 0] = edge[:, -1] = False
+    g = gradient[edge] if edge.any() else np.zeros(1)
+    fg = mask.ravel()
+    cost_fg, cost_bg = graphcut._data_costs(colours, index, fg, None, None, 1.0)
+    ratio = np.clip(cost_bg - cost_fg, -10, 10)
+    ys, xs = np.nonzero(mask)
+    return dict(edge=g.mean() / gradient.mean(),
+                strong=(g > np.percentile(gradient, 75)).mean(),
+                compact=4 * np.pi * mask.sum() / max(edge.sum(), 1) ** 2,
+                solid=mask.sum() / convex_hull_image(mask).sum(),
+                centre=-np.hypot(xs.mean() / w - 0.5, ys.mean() / h - 0.5),
+                separation=0.5 * ((ratio[fg] > 0).mean() + (ratio[~fg] < 0).mean()),
+                likelihood=0.5 * (ratio[fg].mean() - ratio[~fg].mean()),
+                contrast=sal[mask].mean() - sal[~mask].mean(), area=mask.mean())
+
+
+def _study_photo(path, truth):
+    """Each candidate's IoU, whether it is clear, and its scores, for one photo."""
+    photo = load_photo(path)
+    gt = np.asarray(Image.open(truth).convert("L")) >= 128
+    small = _shrink(photo.image, 320)
+    lab = np.moveaxis(rgb_to_lab_planes(small), 0, -1)
+    regions = superpixels(lab, 300)
+    pairs = graphcut.pixel_pairs(lab)
+    sal = saliency_map(lab, regions)
+    smooth = np.stack([ndi.gaussian_filter(lab[..., c], 1.0) for c in range(3)], -1)
+    gradient = np.sqrt(sum(ndi.sobel(smooth[..., c], a) ** 2 for c in range(3) for a in (0, 1)))
+    colours, index = graphcut.palette(lab)
+    out = {}
+    for name, m in candidates(lab, regions, pairs, sal).items():
+        out[name] = dict(iou=_iou(_at(resize_mask(m, photo.image.shape[:2]), gt.shape[::-1]),
+                                  gt), clear=judge(m).clear,
+                         **scores(sal, m, gradient, colours, index))
+    return out, float(gt.mean())
+
+
+def _chosen(rows, share, rule):
+    """IoU of each photo under a rule (candidate name, score, margin), or today's."""
+    v = []
+    for stem, cands in rows.items():
+        today = cands.get("today")
+        if today is None or not today["clear"]:
+            v.append(share[stem])                    # the fallback: the whole frame
+            continue
+        pick = today
+        if rule is not None:
+            name, score, margin = rule
+            alt = cands.get(name)
+            if alt is not None and alt["clear"] and alt[score] - today[score] > margin:
+                pick = alt
+        v.append(pick["iou"])
+    return np.array(v)
+
+
+def _oracle(rows, share, names):
+    v = [max([c["iou"] for n, c in cands.items() if n in names and c["clear"]],
+             default=share[stem]) for stem, cands in rows.items()]
+    return np.array(v)
+
+
+def candidate_study(photos, truth_dir):
+    """Print the study: candidates, oracles, and each score's rule fitted on one half."""
+    rows, share = {}, {}
+    for path in photos:
+        truth = truth_dir / f"{path.stem}.png"
+        if truth.exists():
+            rows[path.stem], share[path.stem] = _study_photo(path, truth)
+    ids = sorted(rows)
+    halves = {"tune": {i: rows[i] for i in ids[0::2]},
+              "held out": {i: rows[i] for i in ids[1::2]}}
+    fmt = lambda v: f"{v.mean():.3f}, {(v >= 0.5).sum():2d}"
+    names = sorted({n for c in rows.values() for n in c}, key=lambda n: (n != "today", n))
+    print("candidate: mean IoU, count >= 0.5 (tune | held out), a non-clear one as the frame")
+    for n in names:
+        parts = [fmt(_oracle(h, share, {n})) for h in halves.values()]
+        print(f"  {n:26s} {' | '.join(parts)}")
+    for label, pool in (("oracle today + rect 90%", {"today", "rect 90%"}), ("oracle all", names)):
+        parts = [fmt(_oracle(h, share, set(pool))) for h in halves.values()]
+        print(f"  {label:26s} {' | '.join(parts)}")
+    print("rule 'X instead of today when score(X) - score(today) > t', t fitted on tune:")
+    for name in names[1:]:
+        for score in SCORES:
+            grid = np.quantile([c[name][score] - c["today"][score] for c in rows.values()
+                                if name in c and "today" in c] or [0.0], np.linspace(0, 1, 21))
+            best = max(grid, key=lambda t: _chosen(halves["tune"], share, (name, score, t)).mean())
+            tune, held = (_chosen(h, share, (name, score, best)) for h in halves.values())
+            print(f"  {name:26s} {score:10s} t {best:+8.3f}: {fmt(tune)} | {fmt(held)}")
 
 
 if __name__ == "__main__":
