@@ -293,7 +293,7 @@ def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = N
     -------
     Puzzle
     """
-    from .puzzle.layout import dot_count, layout_puzzle
+    from .puzzle.layout import dot_count, fewest_dots, layout_puzzle
     from .puzzle.template import Template, load_template
 
     tpl = template if isinstance(template, Template) else load_template(template)
@@ -311,7 +311,7 @@ def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = N
                        frame=drawing.frame if span is not None else None,
                        orientation=orientation, placement=drawing.params.dot_placement,
                        jumps=jumps, source_size=(ph.width, ph.height),
-                       details=source.details)
+                       details=source.details, fewest=fewest_dots(difficulty, dots, tpl))
     pz = replace(pz, stats={**pz.stats, **_line_stats(source, line)},
                  subject=subject_json(subject, ph))
     drawing.timings.update({key: drawing.timings.get(key, 0.0) + v for key, v in t.items()})

@@ -147,3 +147,17 @@ def test_an_eye_too_small_for_the_dots_is_a_given_detail(photo, tmp_path):
     off = _replace(load_template("classroom"), given_details=0)
     _, none = make(photo, dots=12, work_size=0, template=off)
     assert none.details_mm == () and result_json(d, puzzle=none)["details"] == []
+
+
+def test_expert_takes_fewer_dots_in_its_range_where_the_numbers_do_not_fit():
+    from conftest import SAMPLES
+    from dotpuzzle.puzzle.layout import fewest_dots
+    assert fewest_dots("expert") == 300 and fewest_dots("easy") == 20
+    assert fewest_dots(None, 120) == 120                       # asked for: exactly that
+    d, pz = make(SAMPLES / "motorcycle.jpg", difficulty="expert")
+    st = result_json(d, puzzle=pz)["stats"]
+    # at 450 dots 12 numbers of the motorcycle's lie on the line even at 7 pt: fewer dots
+    assert st["dots_asked"] == 450 and 300 <= pz.n_dots < 450
+    assert pz.label_font_pt == 7.0
+    on_line = round((1 - st["labels_clear_of_line"]) * pz.n_dots)
+    assert st["labels_unplaced"] + on_line <= 0.02 * pz.n_dots

@@ -127,6 +127,16 @@ def _choose_layout(line, to_source, template, page, gutters, orientation, frame,
     return best[1]
 
 
+def fewest_dots(difficulty=None, dots=None, template: Template | None = None) -> int:
+    """The fewest dots a puzzle may take where its numbers find no room: the low end of the
+    difficulty's range; exactly ``dots`` when that was asked for."""
+    if dots is not None:
+        return dot_count(difficulty, dots, template)
+    diff = difficulty or (template.difficulty if template else "medium")
+    dot_count(diff, None, template)                     # the same errors
+    return DIFFICULTY_DOTS[diff][0]
+
+
 def dot_count(difficulty=None, dots=None, template: Template | None = None) -> int:
     """K from ``dots``, else ``difficulty``, else the template's difficulty."""
     if dots is not None:
@@ -202,7 +212,8 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
                   page: str | None = None, seed: int = 0, gutters=(0.0, 0.0),
                   timings: Timings | None = None, frame=None,
                   orientation: str | None = None, placement: str = "shape",
-                  jumps: str = "draw", source_size=None, details=()) -> Puzzle:
+                  jumps: str = "draw", source_size=None, details=(),
+                  fewest: int | None = None) -> Puzzle:
     """Dots and numbers for ``line`` on a page.
 
     Parameters
@@ -237,6 +248,9 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
         page); default the line's extent.
     details : sequence of ndarray, shape (k, 2)
         Given details (working pixels): printed as thin lines, kept clear of the numbers.
+    fewest : int, optional
+        With ``shape``: where the numbers do not fit even at the smallest type, fewer dots,
+        down to this many (default ``k``: exactly k).
     """
     t = timings if timings is not None else Timings()
     register_fonts()
@@ -249,12 +263,9 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
     path = flatten(line_mm, 0.25)
     details_mm = tuple(to_page(np.asarray(d, float)) for d in details)
     if placement == "shape":
-        with t("dots"):
-            path, q, idx, jump = _shape_dots(path, k, line, to_page, g, jumps == "lift")
-        with t("labels"):
-            # numbers keep off the given details as off the line
-            printed = np.vstack([q] + [resample(d, 0.25)[0] for d in details_mm])
-            boxes, placed, fpt = _fit_labels(q, idx, lay, g, template, seed, printed)
+        path, q, idx, jump, boxes, placed, fpt = _shape_puzzle(
+            path, k, k if fewest is None else min(int(fewest), k), line, to_page, g, lay,
+            template, seed, jumps == "lift", details_mm, t)
     else:
         with t("dots"):
             feats = to_page(np.array([[fx, fy] for _, fx, fy in line.features]).reshape(-1, 2))
@@ -263,15 +274,7 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
         with t("labels"):
             idx, boxes, placed = _labels_dropping(q, idx, lay, g, seed)
         jump, fpt = np.zeros(len(idx), bool), template.label_font_pt
-    dev = chord_deviation(q, idx, jump)
-    stats = {
-        "dots": int(len(idx)),
-        "dots_asked": int(k),
-        "labels_unplaced": int((~placed).sum()),
-        "fidelity_p95_mm": round(float(np.percentile(dev, 95)), 3),
-        "fidelity_max_mm": round(float(dev.max()), 3),
-        "scale_mm_per_px": round(float(scale), 5),
-    }
+    stats = _stats(k, q, idx, jump, placed, scale)
     colors = tuple(_color(n, len(idx), template) for n in range(1, len(idx) + 1))
     return Puzzle(title=title, template=template, layout=lay, line_mm=line_mm, path_mm=path,
                   dots=q[idx], labels=boxes, colors=colors, dot_radius_mm=g.radius,
@@ -417,24 +420,64 @@ def _label_sizes(n, fpt):
                      for i in range(1, n + 1)])
 
 
-def _fit_labels(q, idx, lay, g: _Geometry, template: Template, seed, printed=None):
-    """Numbers for every dot: at the template's size, else smaller, down to
-    :data:`MIN_LABEL_PT`, until all are placed and at most 2% lie on the hidden line (or on
-    the ``printed`` points, default the line ``q``)."""
+def _stats(k, q, idx, jump, placed, scale):
+    dev = chord_deviation(q, idx, jump)
+    return {"dots": int(len(idx)), "dots_asked": int(k),
+            "labels_unplaced": int((~placed).sum()),
+            "fidelity_p95_mm": round(float(np.percentile(dev, 95)), 3),
+            "fidelity_max_mm": round(float(dev.max()), 3),
+            "scale_mm_per_px": round(float(scale), 5)}
+
+
+def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, details_mm, t):
+    """Dots (:func:`_shape_dots`) and their numbers (:func:`_fit_labels`); where the numbers
+    do not fit even at the smallest type, fewer dots (as many fewer as numbers failed, down to
+    ``fewest``) and the numbers placed again, starting at that smallest size."""
     fpt = template.label_font_pt
+    while True:
+        with t("dots"):
+            shaped = _shape_dots(path, k, line, to_page, g, lift)
+        q, idx = shaped[1], shaped[2]
+        with t("labels"):
+            # numbers keep off the given details as off the line
+            printed = np.vstack([q] + [resample(d, 0.25)[0] for d in details_mm])
+            boxes, placed, fpt, bad = _fit_labels(q, idx, lay, g, template, seed, printed, fpt)
+        if bad <= 0.02 * len(idx) or len(idx) <= fewest:
+            return (*shaped, boxes, placed, fpt)
+        k = max(fewest, min(int(0.9 * len(idx)), len(idx) - bad))
+
+
+# Numbers whose boxes would cover more than this share of the picture area never all found
+# room in the study puzzles (they did at 0.025-0.04); such sizes are not tried, only the
+# smallest is
+CROWDED = 0.08
+
+
+def _fit_labels(q, idx, lay, g: _Geometry, template: Template, seed, printed=None,
+                start_pt=None):
+    """Numbers for every dot: at ``start_pt`` (default the template's size), else smaller,
+    down to :data:`MIN_LABEL_PT`, until all are placed and at most 2% lie on the hidden line
+    (or on the ``printed`` points, default the line ``q``). Returns the boxes, which were
+    placed, the size and how many numbers are unplaced or on the line."""
+    fpt = template.label_font_pt if start_pt is None else start_pt
     printed = q if printed is None else printed
+    x0, y0, x1, y1 = lay.picture
+    room = CROWDED * (x1 - x0) * (y1 - y0)
     best = None
     while True:
-        boxes, placed, on_line = place_labels(q[idx], _label_sizes(len(idx), fpt), g.radius,
-                                              lay.picture, printed, 0.25,
-                                              {0: g.marker, len(idx) - 1: g.marker}, seed)
+        sizes = _label_sizes(len(idx), fpt)
+        if fpt > MIN_LABEL_PT and (sizes[:, 0] * sizes[:, 1]).sum() > room:
+            fpt = max(MIN_LABEL_PT, round(fpt * 0.85, 2))
+            continue
+        boxes, placed, on_line = place_labels(q[idx], sizes, g.radius, lay.picture, printed,
+                                              0.25, {0: g.marker, len(idx) - 1: g.marker}, seed)
         bad = int((~placed).sum()) + int((on_line & placed).sum())
         if best is None or bad < best[0]:
             best = (bad, boxes, placed, fpt)
         if (~placed).sum() == 0 and on_line.sum() <= 0.02 * len(idx) or fpt <= MIN_LABEL_PT:
             break
         fpt = max(MIN_LABEL_PT, round(fpt * 0.85, 2))
-    return best[1], best[2], best[3]
+    return best[1], best[2], best[3], best[0]
 
 
 def _labels_dropping(q, idx, lay, g: _Geometry, seed):
