@@ -14,18 +14,19 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
+
+from .rows import over_rows
 
 
 # no fastmath: with it, the code numba compiles afresh and the code it loads from its cache
 # round differently (found by comparing a first run after install with later ones), and
 # without it the passes are as fast
-@njit(parallel=True, cache=True, nogil=True)
-def _pass(src, dst, spatial, inv_two_sr2, vertical):
+@njit(cache=True, nogil=True)
+def _pass(src, dst, spatial, inv_two_sr2, vertical, y0, y1):
     _, h, w = src.shape
     r = spatial.shape[0] // 2
-    for yp in prange(h):
-        y = np.int64(yp)  # the prange index is unsigned; mixing it with k would give floats
+    for y in range(y0, y1):
         a0 = np.zeros(w, np.float32)
         a1 = np.zeros(w, np.float32)
         a2 = np.zeros(w, np.float32)
@@ -105,8 +106,8 @@ def bilateral_planar(planes, sigma_domain, sigma_range, iterations=1, truncate=2
     inv = np.float32(1.0 / (16.0 * 2.0 * sigma_range ** 2))
     b = np.empty_like(a)
     for _ in range(iterations):
-        _pass(a, b, spatial, inv, False)
-        _pass(b, a, spatial, inv, True)
+        over_rows(_pass, a.shape[1], a, b, spatial, inv, False)
+        over_rows(_pass, a.shape[1], b, a, spatial, inv, True)
     return a
 
 

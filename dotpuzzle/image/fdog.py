@@ -26,6 +26,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from .rows import over_rows
+
 
 @njit(parallel=True, fastmath=True, cache=True, nogil=True)
 def _etf_pass(tx, ty, mag, ox, oy, radius, eta, vertical):
@@ -76,14 +78,11 @@ def _etf_pass(tx, ty, mag, ox, oy, radius, eta, vertical):
                 oy[y, x] = t0y[x]
 
 
-@njit(parallel=True, fastmath=True, cache=True, nogil=True)
-def _sobel(g):
+@njit(fastmath=True, cache=True, nogil=True)
+def _sobel(g, gx, gy, y0, y1):
     """Sobel gradients (x, y) with edge pixels repeated, as scipy.ndimage.sobel 'reflect'."""
     h, w = g.shape
-    gx = np.empty_like(g)
-    gy = np.empty_like(g)
-    for yp in prange(h):
-        y = np.int64(yp)
+    for y in range(y0, y1):
         ym = max(y - 1, 0)
         yq = min(y + 1, h - 1)
         for x in range(w):
@@ -91,7 +90,6 @@ def _sobel(g):
             xq = min(x + 1, w - 1)
             gx[y, x] = (g[ym, xq] + 2 * g[y, xq] + g[yq, xq]) - (g[ym, xm] + 2 * g[y, xm] + g[yq, xm])
             gy[y, x] = (g[yq, xm] + 2 * g[yq, x] + g[yq, xq]) - (g[ym, xm] + 2 * g[ym, x] + g[ym, xq])
-    return gx, gy
 
 
 def edge_tangent_flow(gray, radius=5, iterations=3, eta=1.0):
@@ -113,7 +111,9 @@ def edge_tangent_flow(gray, radius=5, iterations=3, eta=1.0):
         Unit tangent vectors (zero where the image is flat).
     """
     g = np.ascontiguousarray(gray, dtype=np.float32)
-    gx, gy = _sobel(g)
+    gx = np.empty_like(g)
+    gy = np.empty_like(g)
+    over_rows(_sobel, g.shape[0], g, gx, gy)
     mag = np.hypot(gx, gy)
     top = float(mag.max())
     norm = np.where(mag > 1e-9, mag, 1.0)
@@ -129,8 +129,8 @@ def edge_tangent_flow(gray, radius=5, iterations=3, eta=1.0):
     return tx, ty
 
 
-@njit(parallel=True, fastmath=True, cache=True, nogil=True)
-def _dog_across(img, tx, ty, kernel, out):
+@njit(fastmath=True, cache=True, nogil=True)
+def _dog_across(img, tx, ty, kernel, out, y0, y1):
     # bilinear samples along the gradient direction, clamped to the image without branches
     # and in float32, so that the inner loop vectorises with gathers
     h, w = img.shape
@@ -138,8 +138,7 @@ def _dog_across(img, tx, ty, kernel, out):
     xmax = np.float32(w - 1.001)
     ymax = np.float32(h - 1.001)
     zero = np.float32(0.0)
-    for yp in prange(h):
-        y = np.int64(yp)
+    for y in range(y0, y1):
         fy0 = np.float32(y)
         for x in range(w):
             nx = ty[y, x]           # gradient direction n = tangent rotated back
@@ -164,8 +163,8 @@ def _dog_across(img, tx, ty, kernel, out):
             out[y, x] = acc
 
 
-@njit(parallel=True, fastmath=True, cache=True, nogil=True)
-def _dog_across_nearest(img, tx, ty, kernel, out):
+@njit(fastmath=True, cache=True, nogil=True)
+def _dog_across_nearest(img, tx, ty, kernel, out, y0, y1):
     # the nearest pixel of each sample, as open implementations of CLD read the image (e.g.
     # SSARCandy/Coherent-Line-Drawing): one load per tap instead of bilinear's four, 1.8x faster
     h, w = img.shape
@@ -174,8 +173,7 @@ def _dog_across_nearest(img, tx, ty, kernel, out):
     ymax = np.float32(h - 1)
     zero = np.float32(0.0)
     half = np.float32(0.5)
-    for yp in prange(h):
-        y = np.int64(yp)
+    for y in range(y0, y1):
         fy0 = np.float32(y) + half           # floor(p + 1/2) rounds p to its pixel
         for x in range(w):
             nx = ty[y, x]
@@ -190,8 +188,8 @@ def _dog_across_nearest(img, tx, ty, kernel, out):
             out[y, x] = acc
 
 
-@njit(parallel=True, cache=True, nogil=True)
-def _flow_step(tx, ty, nxt):
+@njit(cache=True, nogil=True)
+def _flow_step(tx, ty, nxt, y0, y1):
     """One unit step along the flow from every (pixel, way) state.
 
     State 2p walks from pixel p along +t(p), state 2p+1 along -t(p). The step lands on the
@@ -199,8 +197,7 @@ def _flow_step(tx, ty, nxt):
     sign). -1: the step leaves the image or reaches a flat area.
     """
     h, w = tx.shape
-    for yp in prange(h):
-        y = np.int64(yp)
+    for y in range(y0, y1):
         for x in range(w):
             p = y * w + x
             for way in range(2):
@@ -251,8 +248,8 @@ def _integrate_along(f, nxt, gauss, out):
         out[p] = acc[p] / wsum[p]
 
 
-@njit(parallel=True, fastmath=True, cache=True, nogil=True)
-def _trace_flow(tx, ty, idx, frac):
+@njit(fastmath=True, cache=True, nogil=True)
+def _trace_flow(tx, ty, idx, frac, y0, y1):
     """The flow curve c_x through every pixel, traced at sub-pixel positions (CLD eq. 9).
 
     Euler steps of unit length, z_(k+1) = z_k + t(z_k), both ways from the pixel centre, the
@@ -276,8 +273,7 @@ def _trace_flow(tx, ty, idx, frac):
     q = np.float32(255.0)
     half = np.float32(0.5)
     tiny = np.float32(1e-12)
-    for yp in prange(h):
-        y = np.int64(yp)
+    for y in range(y0, y1):
         px = np.empty(w, np.float32)
         py = np.empty(w, np.float32)
         dx = np.empty(w, np.float32)
@@ -368,8 +364,8 @@ def _integrate_samples(f, idx, frac, gauss, out):
             out[y, x] = acc[x] / wsum[x]
 
 
-@njit(parallel=True, fastmath=True, cache=True, nogil=True)
-def _trace_flow_rounded(tx, ty, idx):
+@njit(fastmath=True, cache=True, nogil=True)
+def _trace_flow_rounded(tx, ty, idx, y0, y1):
     """As :func:`_trace_flow`, but the tangent and F read at the pixel nearest to z_k.
 
     The curve keeps its sub-pixel position, so it does not drift off an oblique edge; only the
@@ -386,8 +382,7 @@ def _trace_flow_rounded(tx, ty, idx):
     zero = np.float32(0.0)
     one = np.float32(1.0)
     half = np.float32(0.5)
-    for yp in prange(h):
-        y = np.int64(yp)
+    for y in range(y0, y1):
         px = np.empty(w, np.float32)
         py = np.empty(w, np.float32)
         dx = np.empty(w, np.float32)
@@ -455,7 +450,7 @@ def _gauss(sigma, r):
 def flow_steps(tx, ty):
     """The table of single steps along the flow (see :func:`_flow_step`)."""
     nxt = np.empty(2 * tx.size, dtype=np.int32)
-    _flow_step(np.ascontiguousarray(tx), np.ascontiguousarray(ty), nxt)
+    over_rows(_flow_step, tx.shape[0], np.ascontiguousarray(tx), np.ascontiguousarray(ty), nxt)
     return nxt
 
 
@@ -475,10 +470,10 @@ def flow_samples(tx, ty, sigma_m=3.0, reads="bilinear"):
     ty = np.ascontiguousarray(ty, np.float32)
     idx = np.empty((h, 2 * steps, w), dtype=np.int32)
     if reads == "rounded":
-        _trace_flow_rounded(tx, ty, idx)
+        over_rows(_trace_flow_rounded, h, tx, ty, idx)
         return idx, None
     frac = np.empty((h, 2 * steps, w), dtype=np.uint16)
-    _trace_flow(tx, ty, idx, frac)
+    over_rows(_trace_flow, h, tx, ty, idx, frac)
     return idx, frac
 
 
@@ -521,7 +516,8 @@ def fdog_response(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, steps=N
     r = int(math.ceil(truncate * sigma_s))
     kernel = (_gauss(sigma_c, r) - rho * _gauss(sigma_s, r)).astype(np.float32)
     f = np.empty_like(img)
-    (_dog_across_nearest if sampling == "nearest" else _dog_across)(img, tx, ty, kernel, f)
+    over_rows(_dog_across_nearest if sampling == "nearest" else _dog_across, img.shape[0], img, tx,
+              ty, kernel, f)
     s = np.arange(_flow_length(sigma_m) + 1, dtype=np.float64)
     gauss = np.exp(-s * s / (2 * sigma_m * sigma_m)).astype(np.float32)
     if steps is None:
