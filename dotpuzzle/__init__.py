@@ -12,6 +12,15 @@ The pipeline, one module per stage, in the paper's order::
 """
 __version__ = "0.2.0"
 
+import os as _os
+
+# The parallel kernels' GNU OpenMP threads wait for work asleep rather than spinning (read
+# when numba first loads OpenMP, so set before any kernel runs; a value already set wins):
+# spinning threads burn a core between kernels, and on a busy machine made the edge stage
+# take 2.2 s of CPU instead of 1.4 s (docs/benchmarks.md, section 14). Same bytes.
+_os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+del _os
+
 # Names are imported on first use (PEP 562), as scikit-image does: the CLI then starts
 # its work before scipy and reportlab are loaded, and loads them in the background.
 _LAZY = {
