@@ -305,7 +305,8 @@ def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = N
     if title is None:
         title = default_title(drawing.photo.path)
     t = Timings()
-    source, line = _puzzle_line(drawing, subject, k, level, tpl, page, orientation, seed, span, t)
+    source, line = _puzzle_line(drawing, subject, k, level, tpl, page, orientation, seed, span, t,
+                                jumps)
     ph = drawing.photo
     pz = layout_puzzle(line, drawing.to_source, tpl, k, title, page, seed, gutters, t,
                        frame=drawing.frame if span is not None else None,
@@ -318,12 +319,14 @@ def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = N
     return pz
 
 
-def _puzzle_line(drawing: Drawing, subject, k, level, tpl, page, orientation, seed, span, t):
+def _puzzle_line(drawing: Drawing, subject, k, level, tpl, page, orientation, seed, span, t,
+                 jumps="draw"):
     """The drawing a puzzle's line comes from, and the line: the contours chosen to fit its
     ``k`` dots (``dot_placement="shape"``), or the paper's line simplified to them."""
     if drawing.params.dot_placement == "shape" and span is None:
         with t("subject"):
-            source = subject_drawing(drawing, subject, k, level, tpl, page, orientation)
+            source = subject_drawing(drawing, subject, k, level, tpl, page, orientation,
+                                     jumps)
         return source, source.line(source.levels, seed)
     return drawing, drawing.line(level, seed, max_edges=puzzle_edges(k), span=span)
 
@@ -364,11 +367,12 @@ def _whole_photo(h, w):
 
 
 def subject_drawing(drawing: Drawing, subject, k: int, level: int, template, page=None,
-                    orientation=None) -> Drawing:
+                    orientation=None, jumps: str = "draw") -> Drawing:
     """The drawing of a puzzle of ``k`` dots: the subject's outline and inner contours up to
     ``level``, as many as the dots can draw at ``params.detail_tolerance_mm`` on the page,
     walked into one line with the drawing's custom ends; with the template's given details
-    (:func:`~dotpuzzle.subject.contours.given_details`) in ``details``."""
+    (:func:`~dotpuzzle.subject.contours.given_details`) in ``details``. Jumps the solver
+    draws are kept short; with ``jumps="lift"`` an inner contour may lie anywhere."""
     from .puzzle.layout import picture_scale
     from .subject.contours import subject_contours
 
@@ -381,7 +385,8 @@ def subject_drawing(drawing: Drawing, subject, k: int, level: int, template, pag
     chosen, details = subject_contours(drawing.edges, subject.mask, k,
                                        params.detail_tolerance_mm / mm_per_px, level,
                                        snap_px=params.outline_snap,
-                                       details=template.given_details)
+                                       details=template.given_details,
+                                       jump_share=np.inf if jumps == "lift" else None)
     if not chosen.segments:
         return drawing
     t = Timings()

@@ -141,8 +141,11 @@ def test_an_eye_too_small_for_the_dots_is_a_given_detail(photo, tmp_path):
     x1, y1 = few.details_mm[0].max(axis=0)
     for b in few.labels:
         assert b[2] < x0 or b[0] > x1 or b[3] < y0 or b[1] > y1
-    # with dots enough the eye is drawn by dots, not given; a template can turn details off
-    _, many = make(photo, dots=60, work_size=0)
+    # with dots enough and the pencil lifted for jumps the eye is drawn by dots, not given
+    # (drawn, the jumps to it would be 17% of the line); a template can turn details off
+    _, drawn = make(photo, dots=60, work_size=0)
+    assert len(drawn.details_mm) == 1
+    _, many = make(photo, dots=60, work_size=0, jumps="lift")
     assert many.details_mm == ()
     off = _replace(load_template("classroom"), given_details=0)
     _, none = make(photo, dots=12, work_size=0, template=off)

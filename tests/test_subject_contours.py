@@ -47,7 +47,10 @@ def test_budget_outline_first_then_the_eye(disc_with_eye):
     edges, disc, eye = disc_with_eye
     small, _ = subject_contours(edges, disc, 12, 2.0)
     assert len(small.segments) == 1 and small.closed[0]
-    big, _ = subject_contours(edges, disc, 80, 2.0)
+    # the eye lies 80 px inside the rim: the jumps there and back would be 20% of the line
+    kept, _ = subject_contours(edges, disc, 80, 2.0)
+    assert len(kept.segments) == 1
+    big, _ = subject_contours(edges, disc, 80, 2.0, jump_share=np.inf)     # jumps lifted
     assert len(big.segments) >= 2
     inner = np.vstack(big.segments[1:])
     # the inner contour chosen is the eye's, inside the disc and away from its rim

@@ -108,8 +108,14 @@ def turn_cost(poly, tolerance_px) -> int:
     return max(2, n - 1 if closed else n)
 
 
+# The jumps between the contours chosen stay within this share of the line (a solver draws
+# them as shape): a contour is reached by one jump and left by another, estimated as the
+# distances from its two ends to the contours already chosen (twice its gap if closed)
+JUMP_SHARE = 0.08
+
+
 def subject_contours(edges: Edges, mask, dots, tolerance_px, level=None, snap_px=3.0,
-                     margin_px=5.0, min_px=None, details=0):
+                     margin_px=5.0, min_px=None, details=0, jump_share=None):
     """The contours a puzzle of ``dots`` dots draws: the subject's outline and inner lines.
 
     Parameters
@@ -130,6 +136,9 @@ def subject_contours(edges: Edges, mask, dots, tolerance_px, level=None, snap_px
         Shortest inner contour; default three tolerances (a shorter one draws as a dot or two).
     details : int
         At most this many given details (:func:`given_details`); none for the whole photo.
+    jump_share : float, optional
+        The jumps between the contours (estimated) stay within this share of the line;
+        default :data:`JUMP_SHARE`; inf when the solver lifts the pencil for them.
 
     Returns
     -------
@@ -145,7 +154,8 @@ def subject_contours(edges: Edges, mask, dots, tolerance_px, level=None, snap_px
     outline = [] if whole else mask_outline(mask, _points(edges), snap_px)
     budget = int(dots) - sum(turn_cost(r, tolerance_px) for r in outline)
     pieces, levels = inner_pieces(edges, mask, level, 0.0 if whole else margin_px, min_px)
-    chosen, chosen_levels = _by_rank(pieces, levels, budget, tolerance_px, outline)
+    chosen, chosen_levels = _by_rank(pieces, levels, budget, tolerance_px, outline,
+                                     JUMP_SHARE if jump_share is None else jump_share)
     segs = tuple(outline) + tuple(chosen)
     lv = np.concatenate([np.ones(len(outline), int), chosen_levels]).astype(edges.levels.dtype)
     closed = np.array([True] * len(outline)
@@ -204,11 +214,15 @@ def given_details(pieces, levels, drawn, tolerance_px, most=3, max_dots=8):
     return tuple(found)
 
 
-def _by_rank(pieces, levels, budget, tolerance_px, drawn=()):
+
+
+def _by_rank(pieces, levels, budget, tolerance_px, drawn=(), jump_share=JUMP_SHARE):
     """Inner contours in rank order (length over level) while their cost fits ``budget``.
 
     With an outline (``drawn``), a contour further from those already chosen than half its
-    own length is left out: the jump to it would draw more connection than shape.
+    own length is left out (the jump to it would draw more connection than shape), and so is
+    one whose jumps would take the line's over ``jump_share``. The whole photo has no
+    outline to keep its contours near: its first contours would leave no room for others.
     """
     if not pieces or budget <= 0:
         return [], np.zeros(0, int)
@@ -216,25 +230,32 @@ def _by_rank(pieces, levels, budget, tolerance_px, drawn=()):
     chosen, chosen_levels = [], []
     near = [np.asarray(d, float) for d in drawn]
     grouped = bool(near)         # the whole photo has no outline to keep contours near
+    line, jumps = sum(length(d) for d in near), 0.0
     for i in np.argsort(-score, kind="stable"):
         cost = turn_cost(pieces[i], tolerance_px)
         if cost > budget:
             continue
-        if grouped and _gap(near, pieces[i]) > 0.5 * length(pieces[i]):
+        n = length(pieces[i])
+        gap, there = _gap(near, pieces[i]) if near else (0.0, 0.0)
+        if grouped and (gap > 0.5 * n or jumps + there > jump_share * (line + n)):
             continue
         chosen.append(pieces[i])
         chosen_levels.append(levels[i])
         near.append(np.asarray(pieces[i], float))
         budget -= cost
+        line, jumps = line + n, jumps + there
         if budget < 2:
             break
     return chosen, np.array(chosen_levels, int)
 
 
 def _gap(drawn, piece):
-    """The shortest distance from ``piece`` to any of the ``drawn`` contours."""
-    tree = cKDTree(np.vstack(drawn))
-    return float(tree.query(np.asarray(piece, float))[0].min())
+    """The shortest distance from ``piece`` to the ``drawn`` contours, and the jumps to and
+    from it: its two ends' distances, or twice the shortest for a closed piece."""
+    piece = np.asarray(piece, float)
+    d = cKDTree(np.vstack(drawn)).query(piece)[0]
+    closed = len(piece) > 2 and np.array_equal(piece[0], piece[-1])
+    return float(d.min()), float(2 * d.min() if closed else d[0] + d[-1])
 
 
 def _points(edges: Edges):
