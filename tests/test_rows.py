@@ -1,0 +1,45 @@
+"""The image kernels' row bands over threads (dotpuzzle.image.rows)."""
+import numpy as np
+import pytest
+
+from dotpuzzle.image import bilateral, fdog, rows
+
+
+def _marks(out, start, stop):
+    out[start:stop] += 1
+
+
+@pytest.mark.parametrize("threads, n", [(1, 7), (2, 7), (3, 7), (4, 2), (2, 0)])
+def test_every_index_once(monkeypatch, threads, n):
+    monkeypatch.setattr(rows, "thread_count", lambda: threads)
+    out = np.zeros(n, int)
+    rows.over_rows(_marks, n, out)
+    assert (out == 1).all()
+
+
+def _fails(start, stop):
+    if start > 0:
+        raise ValueError("band failed")
+
+
+def test_an_error_in_a_thread_reaches_the_caller(monkeypatch):
+    monkeypatch.setattr(rows, "thread_count", lambda: 2)
+    with pytest.raises(ValueError, match="band failed"):
+        rows.over_rows(_fails, 10)
+
+
+def test_same_bits_on_any_thread_count(monkeypatch):
+    rng = np.random.default_rng(3)
+    planes = (rng.random((3, 61, 83)) * 255).astype(np.float32)
+    results = []
+    for threads in (1, 2, 3):
+        monkeypatch.setattr(rows, "thread_count", lambda: threads)
+        f = bilateral.bilateral_planar(planes, 3.0, 20.0, 2)
+        lightness = f[0] / 2.55
+        tx, ty = fdog.edge_tangent_flow(lightness)
+        h = [fdog.fdog_response(lightness, tx, ty, sampling=s, flow_sampling=fs)
+             for s in ("bilinear", "nearest") for fs in ("nearest", "subpixel", "bilinear")]
+        results.append([f, tx, ty, *h])
+    for other in results[1:]:
+        for a, b in zip(results[0], other):
+            assert a.tobytes() == b.tobytes()
