@@ -12,7 +12,11 @@ imports and loading numba's cached machine code, is shown apart):
    time and mean turning angle, and a scaling series of the splice on 2,000..20,000 edges;
 4. the drawing: coverage, retraced share, line length, curls, cusps per level;
 5. a scaling series over working sizes 512..4096;
-6. puzzles: stage times and fidelity by difficulty, and ``dotpuzzle make`` as a process.
+6. puzzles: stage times and fidelity by difficulty, and ``dotpuzzle make`` as a process;
+7. the speed of ``make`` (``--only speed``): 1 MP JPEGs (1155x866) as a warm process, in
+   process, and the first run after an install (numba's cache empty), each in CPU seconds
+   (user + sys) and wall seconds, with the CPU time of a fixed numpy job run in this process
+   alongside as the machine's yardstick (the ratio compares runs on a shared machine).
 """
 from __future__ import annotations
 
@@ -20,6 +24,8 @@ import argparse
 import dataclasses
 import os
 import platform
+import resource
+import shutil
 import statistics
 import subprocess
 import sys
@@ -300,12 +306,90 @@ def puzzle_table(paths, runs):
     print()
 
 
+def reference_cpu():
+    """CPU seconds of a fixed single-threaded job (a Python loop and a numpy sort), the
+    yardstick that the make timings are divided by: on a shared machine both stretch
+    together. (No BLAS: its threads spin on a busy machine and their CPU time with them.)"""
+    a = np.random.default_rng(0).random(1_000_000, dtype=np.float32)
+    c0 = time.process_time()
+    total = 0
+    for i in range(2_000_000):
+        total += i * i
+    for _ in range(4):
+        np.sort(a)
+    return time.process_time() - c0
+
+
+def _child_cpu():
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def _make_process(path, out, env=None):
+    """(CPU s, wall s) of one ``dotpuzzle make PATH -o OUT`` process."""
+    c0, t0 = _child_cpu(), time.perf_counter()
+    subprocess.run([sys.executable, "-m", "dotpuzzle.cli.main", "make", path, "-o", out],
+                   check=True, env=env, stderr=subprocess.DEVNULL)
+    return _child_cpu() - c0, time.perf_counter() - t0
+
+
+def one_mp_photos(tmp):
+    """benchmarks/batch.py's photos: scikit-image's chelsea and coffee at 1155x866, JPEG."""
+    from PIL import Image
+    from skimage import data
+    paths = {}
+    for name in ("chelsea", "coffee"):
+        p = os.path.join(tmp, f"{name}-1mp.jpg")
+        Image.fromarray(getattr(data, name)()).resize((1155, 866), Image.Resampling.LANCZOS) \
+            .save(p, quality=90)
+        paths[name] = p
+    return paths
+
+
+def speed_table(tmp, runs, first_runs=1):
+    """Section 7: ``make`` as a warm process, in process, and its first run after install."""
+    import dotpuzzle.api as api
+    paths = one_mp_photos(tmp)
+    out = os.path.join(tmp, "speed.pdf")
+    print("## Speed of make on 1 MP photos (1155x866, work size 1024x768)\n")
+    print(f"Load average at the start: {os.getloadavg()[0]:.1f}; "
+          f"NUMBA_NUM_THREADS={os.environ.get('NUMBA_NUM_THREADS', 'unset')}\n")
+    print("| photo | run | CPU s (median) | wall s (median) | yardstick CPU s | CPU / yardstick |")
+    print("|---|---|---:|---:|---:|---:|")
+    for name, path in paths.items():
+        rows = {"warm process": [], "in process": [], "first run (empty cache)": []}
+        _make_process(path, out)                        # the cache is written, if need be
+        api.make(path)
+        for _ in range(runs):
+            ref = reference_cpu()
+            rows["warm process"].append((*_make_process(path, out), ref))
+            ref = reference_cpu()
+            c0, t0 = time.process_time(), time.perf_counter()
+            api.make(path)
+            rows["in process"].append((time.process_time() - c0, time.perf_counter() - t0, ref))
+        for _ in range(first_runs if name == "chelsea" else 0):
+            cache = tempfile.mkdtemp(dir=tmp)
+            ref = reference_cpu()
+            env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+            rows["first run (empty cache)"].append((*_make_process(path, out, env), ref))
+            shutil.rmtree(cache)
+        for run, xs in rows.items():
+            if not xs:
+                continue
+            cpu, wall, ref = (med([x[i] for x in xs]) for i in range(3))
+            ratio = med([x[0] / x[2] for x in xs])
+            print(f"| {name} | {run} | {cpu:.2f} | {wall:.2f} | {ref:.3f} | {ratio:.1f} |")
+    print(f"\nLoad average at the end: {os.getloadavg()[0]:.1f}\n")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--quick", action="store_true", help="skip the 4096 scaling run")
     ap.add_argument("--only", help="comma-separated sections: stages,opencv,euler,path,"
-                                   "drawing,scaling,puzzle")
+                                   "drawing,scaling,puzzle,speed")
+    ap.add_argument("--first-runs", type=int, default=1,
+                    help="first runs (empty numba cache) per photo in the speed section")
     a = ap.parse_args(argv)
     only = set(a.only.split(",")) if a.only else None
     print(f"Machine: {machine()}\n")
@@ -326,6 +410,8 @@ def main(argv=None):
             scaling_table(paths, [512, 1024, 2048] + ([] if a.quick else [4096]))
         if not only or "puzzle" in only:
             puzzle_table(paths, a.runs)
+        if not only or "speed" in only:
+            speed_table(tmp, a.runs, a.first_runs)
 
 
 if __name__ == "__main__":
