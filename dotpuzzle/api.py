@@ -305,18 +305,48 @@ def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = N
     if title is None:
         title = default_title(drawing.photo.path)
     t = Timings()
-    source, line = _puzzle_line(drawing, subject, k, level, tpl, page, orientation, seed, span, t,
-                                jumps)
-    ph = drawing.photo
-    pz = layout_puzzle(line, drawing.to_source, tpl, k, title, page, seed, gutters, t,
-                       frame=drawing.frame if span is not None else None,
-                       orientation=orientation, placement=drawing.params.dot_placement,
-                       jumps=jumps, source_size=(ph.width, ph.height),
-                       details=source.details, fewest=fewest_dots(difficulty, dots, tpl))
-    pz = replace(pz, stats={**pz.stats, **_line_stats(source, line)},
-                 subject=subject_json(subject, ph))
+    fewest = fewest_dots(difficulty, dots, tpl)
+
+    def of(subj):
+        source, line = _puzzle_line(drawing, subj, k, level, tpl, page, orientation, seed,
+                                    span, t, jumps)
+        ph = drawing.photo
+        pz = layout_puzzle(line, drawing.to_source, tpl, k, title, page, seed, gutters, t,
+                           frame=drawing.frame if span is not None else None,
+                           orientation=orientation, placement=drawing.params.dot_placement,
+                           jumps=jumps, source_size=(ph.width, ph.height),
+                           details=source.details, fewest=fewest)
+        return replace(pz, stats={**pz.stats, **_line_stats(source, line)},
+                       subject=subject_json(subj, ph))
+
+    pz = of(subject)
+    wider = _outgrown(subject, pz, fewest, drawing.edges.shape)
+    if wider is not None:
+        # the subject cannot carry the difficulty's dots with room for their numbers: the
+        # whole photo, if that does better
+        alt = of(wider)
+        if _fits(alt, fewest) > _fits(pz, fewest):
+            pz = alt
     drawing.timings.update({key: drawing.timings.get(key, 0.0) + v for key, v in t.items()})
     return pz
+
+
+def _fits(pz, fewest):
+    """How well a puzzle keeps its difficulty: (in range and clear, clear, dots)."""
+    clear = pz.stats.get("labels_unclear", 0) <= 0.02 * pz.n_dots
+    return (clear and pz.n_dots >= fewest, clear, pz.n_dots)
+
+
+def _outgrown(subject, pz, fewest, shape):
+    """The whole photo as an ``auto`` subject's fallback, when its puzzle has fewer dots than
+    ``fewest`` or numbers without room; else None."""
+    if subject is None or subject.mode != "auto" or subject.fallback or _fits(pz, fewest)[0]:
+        return None
+    from .subject.find import Subject
+    h, w = shape
+    why = (f"no clear subject for {pz.stats['dots_asked']} dots: its contours carry "
+           f"{pz.n_dots}" + ("" if _fits(pz, fewest)[1] else " and their numbers find no room"))
+    return Subject(np.ones((h, w), bool), (0, 0, w, h), 1.0, True, why, "auto")
 
 
 def _puzzle_line(drawing: Drawing, subject, k, level, tpl, page, orientation, seed, span, t,
@@ -633,6 +663,11 @@ def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int 
                             subject)
     puzzle = make_puzzle(drawing, level, dots, difficulty, tpl, title, page, seed,
                          orientation=orientation, subject=drawing.subject, jumps=jumps)
+    if puzzle.subject.get("fallback") and not drawing.subject.fallback:
+        h, w = drawing.edges.shape            # fell back for the dots: the mask used is all
+        from .subject.find import Subject
+        drawing = replace(drawing, subject=Subject(np.ones((h, w), bool), (0, 0, w, h), 1.0,
+                                                   True, puzzle.subject["reason"], "auto"))
     return drawing, puzzle
 
 

@@ -164,3 +164,19 @@ def test_expert_takes_fewer_dots_in_its_range_where_the_numbers_do_not_fit():
     assert pz.label_font_pt == 7.0
     on_line = round((1 - st["labels_clear_of_line"]) * pz.n_dots)
     assert st["labels_unplaced"] + on_line <= 0.02 * pz.n_dots
+
+
+def test_an_auto_subject_too_small_for_its_dots_falls_back_only_when_that_does_better():
+    from types import SimpleNamespace as NS
+    from dotpuzzle.api import _fits, _outgrown
+    from dotpuzzle.subject.find import Subject
+    few = NS(n_dots=201, stats={"labels_unclear": 46, "dots_asked": 450})
+    ok = NS(n_dots=300, stats={"labels_unclear": 3, "dots_asked": 450})
+    assert _fits(ok, 300) > _fits(few, 300)
+    auto = Subject(np.ones((4, 4), bool), (0, 0, 4, 4), 1.0, False, "", "auto")
+    wider = _outgrown(auto, few, 300, (10, 20))
+    assert wider.fallback and wider.mask.shape == (10, 20) and wider.mask.all()
+    assert "450 dots" in wider.reason and "201" in wider.reason
+    assert _outgrown(auto, ok, 300, (10, 20)) is None               # it fits: kept
+    rect = Subject(np.ones((4, 4), bool), (0, 0, 4, 4), 1.0, False, "", "rect")
+    assert _outgrown(rect, few, 300, (10, 20)) is None              # the user's choice: kept

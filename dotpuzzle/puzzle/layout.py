@@ -263,7 +263,7 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
     path = flatten(line_mm, 0.25)
     details_mm = tuple(to_page(np.asarray(d, float)) for d in details)
     if placement == "shape":
-        path, q, idx, jump, boxes, placed, fpt = _shape_puzzle(
+        path, q, idx, jump, boxes, placed, fpt, unclear = _shape_puzzle(
             path, k, k if fewest is None else min(int(fewest), k), line, to_page, g, lay,
             template, seed, jumps == "lift", details_mm, t)
     else:
@@ -274,7 +274,8 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
         with t("labels"):
             idx, boxes, placed = _labels_dropping(q, idx, lay, g, seed)
         jump, fpt = np.zeros(len(idx), bool), template.label_font_pt
-    stats = _stats(k, q, idx, jump, placed, scale)
+        unclear = int((~placed).sum())
+    stats = _stats(k, q, idx, jump, placed, scale, unclear)
     colors = tuple(_color(n, len(idx), template) for n in range(1, len(idx) + 1))
     return Puzzle(title=title, template=template, layout=lay, line_mm=line_mm, path_mm=path,
                   dots=q[idx], labels=boxes, colors=colors, dot_radius_mm=g.radius,
@@ -420,10 +421,10 @@ def _label_sizes(n, fpt):
                      for i in range(1, n + 1)])
 
 
-def _stats(k, q, idx, jump, placed, scale):
+def _stats(k, q, idx, jump, placed, scale, unclear):
     dev = chord_deviation(q, idx, jump)
     return {"dots": int(len(idx)), "dots_asked": int(k),
-            "labels_unplaced": int((~placed).sum()),
+            "labels_unplaced": int((~placed).sum()), "labels_unclear": int(unclear),
             "fidelity_p95_mm": round(float(np.percentile(dev, 95)), 3),
             "fidelity_max_mm": round(float(dev.max()), 3),
             "scale_mm_per_px": round(float(scale), 5)}
@@ -443,7 +444,7 @@ def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, 
             printed = np.vstack([q] + [resample(d, 0.25)[0] for d in details_mm])
             boxes, placed, fpt, bad = _fit_labels(q, idx, lay, g, template, seed, printed, fpt)
         if bad <= 0.02 * len(idx) or len(idx) <= fewest:
-            return (*shaped, boxes, placed, fpt)
+            return (*shaped, boxes, placed, fpt, bad)
         k = max(fewest, min(int(0.9 * len(idx)), len(idx) - bad))
 
 
