@@ -476,7 +476,11 @@ def params_from(sets=(), levels: int | None = None, paper: bool = False) -> Para
         if levels is not None:
             overrides.setdefault("levels", str(levels))
         base = paper_params() if paper else Params()
-        return base.replace_from_strings(overrides)
+        out = base.replace_from_strings(overrides)
+        if paper and "aux_trim" not in overrides and out.lam != base.lam:
+            # the paper trims an auxiliary edge by lambda itself (6.2): it follows --set lam
+            out = replace(out, aux_trim=out.lam)
+        return out
     except ParameterError as e:
         raise UsageError(e.message, param=e.param, value=e.value) from None
 

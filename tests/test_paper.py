@@ -257,3 +257,10 @@ def test_serve_paper_gives_the_engine_the_papers_params(monkeypatch):
     assert app.state.sets[:len(paper_sets())] == paper_sets()
     plain = web.create_app(workers=1, warm=False)
     assert opt.params(opt.parse({}, sets=plain.state.sets)) == Params()
+
+
+def test_paper_aux_trim_follows_lambda_unless_set():
+    from dotpuzzle.api import params_from
+    assert params_from(["lam=30"], paper=True).aux_trim == 30.0       # the paper: = lambda
+    assert params_from(["lam=30", "aux_trim=5"], paper=True).aux_trim == 5.0
+    assert params_from(["lam=30"]).aux_trim == params_from([]).aux_trim   # defaults: its own
