@@ -80,6 +80,14 @@ def test_bad_manifest_is_refused_with_rows(folder, tmp_path, capsys):
     assert not (tmp_path / "o").exists()
 
 
+def _ctrl_c_heard():
+    """In the child before it starts: SIGINT as a terminal delivers it. A suite started in the
+    background (``cmd &`` in a shell without job control) ignores SIGINT, and a process that
+    starts ignoring it keeps ignoring it (Python then installs no KeyboardInterrupt)."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_leaves_no_partial_file(folder, tmp_path):
     import os
     import signal
@@ -90,7 +98,8 @@ def test_ctrl_c_leaves_no_partial_file(folder, tmp_path):
     photos = [str(folder / "cat.jpg"), str(folder / "astronaut.jpg")] * 3
     p = subprocess.Popen([sys.executable, "-m", "dotpuzzle.cli.main", "batch", *photos, "-o", str(out),
                           "--jobs", "2", "--work-size", "512"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
+                         preexec_fn=_ctrl_c_heard)
     deadline = time.time() + 60
     while time.time() < deadline and not (out.exists() and any(out.glob("*.pdf"))):
         time.sleep(0.05)

@@ -224,6 +224,14 @@ def test_scheduler_needs_the_extra_and_a_reachable_address(folder, tmp_path, cap
     assert rc == 2 and "not allowed with" in capsys.readouterr().err
 
 
+def _ctrl_c_heard():
+    """In the child before it starts: SIGINT as a terminal delivers it. A suite started in the
+    background (``cmd &`` in a shell without job control) ignores SIGINT, and a process that
+    starts ignoring it keeps ignoring it (Python then installs no KeyboardInterrupt)."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_stops_the_cluster_cleanly(folder, tmp_path):
     # Ctrl-C (SIGINT to the whole group) while tasks run: the client closes its cluster,
     # exit 130, no partial file, and no worker prints a traceback of its own
@@ -233,7 +241,8 @@ def test_ctrl_c_stops_the_cluster_cleanly(folder, tmp_path):
     p = subprocess.Popen([sys.executable, "-m", "dotpuzzle.cli.main", "batch",
                           str(folder / "cat.jpg"), str(folder / "astronaut.jpg"), "-o", str(out),
                           "--scheduler", "local", "--work-size", "256"],
-                         stderr=subprocess.PIPE, text=True, start_new_session=True)
+                         stderr=subprocess.PIPE, text=True, start_new_session=True,
+                         preexec_fn=_ctrl_c_heard)
     first = p.stderr.readline()
     assert first.startswith("dask: 2 workers"), first
     time.sleep(1.5)                                         # the tasks are running
