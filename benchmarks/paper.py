@@ -13,13 +13,13 @@ graph, path, line: the stages of docs/parameters.md), so a row of the line stage
 line, not a pipeline. Rows of the edge stage run on the first ``--rows-limit`` photos only
 (each costs a whole pipeline).
 
-Figures of the level-n line (every contour): segments (thinned, classified), retraced
-length (drawn duplicates, photo px), auxiliary length (the drawn connections, photo px),
-curls and cusps, and the CPU seconds of each stage (one thread: ``NUMBA_NUM_THREADS=1``
-unless set, so a loaded machine slows the wall clock, not these). With ``--gt`` and
-``--scorer`` (/work/shared/tools/boundary_f.py or the like), the BSDS F (ODS / OIS) of the
-classified segments (levels as strengths, as benchmarks/bsds.py) and of the level-n line
-drawn 1 px wide. Prints Markdown tables.
+Figures of the level-n line (every contour): segments (thinned, classified; and how many in
+each level, the table "segments per level"), retraced length (drawn duplicates, photo px),
+auxiliary length (the drawn connections, photo px), curls and cusps, and the CPU seconds of
+each stage (one thread: ``NUMBA_NUM_THREADS=1`` unless set, so a loaded machine slows the wall
+clock, not these). With ``--gt`` and ``--scorer`` (/work/shared/tools/boundary_f.py or the
+like), the BSDS F (ODS / OIS) of the classified segments (levels as strengths, as
+benchmarks/bsds.py) and of the level-n line drawn 1 px wide. Prints Markdown tables.
 """
 import argparse
 import dataclasses
@@ -126,7 +126,9 @@ def _figures(photo, edges, line, path, secs):
             "line_length": line.stats["line_length"] * scale,
             "retraced": line.stats["retraced_length"] * scale,
             "aux": line.stats["auxiliary_length"] * scale,
-            "curls": line.stats["curls"], "cusps": line.stats["cusps"], **secs}
+            "curls": line.stats["curls"], "cusps": line.stats["cusps"],
+            "per_level": np.bincount(np.asarray(edges.levels, int),
+                                     minlength=edges.n_levels + 1)[1:].tolist(), **secs}
 
 
 def _save_maps(photo, edges, line, params, folder, stem):
@@ -251,6 +253,27 @@ def table_rows(res, scores):
     return "\n".join(lines)
 
 
+def table_levels(res):
+    """Markdown: segments per level, summed, each variant beside the defaults on its photos."""
+    lines = ["| variant | photos | segments per level (1, 2, ...) | "
+             "against the defaults on those photos |", "|---|---:|---|---|"]
+    for label, rows in res.items():
+        if not rows:
+            continue
+        seen = {r["photo"] for r in rows}
+        base = [r for r in res["defaults"] if r["photo"] in seen]
+        tot, btot = _level_sums(rows), _level_sums(base)
+        vs = " / ".join(_pct(t, b) for t, b in zip(tot, btot)) \
+            if label != "defaults" and len(tot) == len(btot) else ""
+        lines.append(f"| {label} | {len(rows)} | {' / '.join(map(str, tot))} | {vs} |")
+    return "\n".join(lines)
+
+
+def _level_sums(rows):
+    n = max(len(r["per_level"]) for r in rows)
+    return [sum(r["per_level"][k] for r in rows if k < len(r["per_level"])) for k in range(n)]
+
+
 def main(argv=None):
     a = _args(argv)
     vs = variants()
@@ -265,7 +288,8 @@ def main(argv=None):
         snames = sorted(f for f in os.listdir(a.samples) if f.lower().endswith((".jpg", ".png")))
         sres = measure(snames, a.samples, vs, a.work_size, len(snames))
         print("\n## Samples: defaults and --paper\n\n" + table_both(sres, True))
-        print("\n## Samples: each row alone\n\n" + table_rows(sres, {}), flush=True)
+        print("\n## Samples: each row alone\n\n" + table_rows(sres, {}))
+        print("\n## Samples: segments per level\n\n" + table_levels(sres), flush=True)
     res = measure(names, a.photo_dir, vs, a.work_size, a.rows_limit, out)
     scores = {}
     if a.gt and a.scorer:
@@ -284,6 +308,7 @@ def main(argv=None):
     print(f"\n## {a.photo_dir}: defaults and --paper\n\n" + table_both(res, False))
     print(f"\n## {a.photo_dir}: each row alone (rows of the edge stage: the first "
           f"{a.rows_limit} photos, against the defaults on those)\n\n" + table_rows(res, scores))
+    print(f"\n## {a.photo_dir}: segments per level\n\n" + table_levels(res))
     f = {k: v for k, v in scores.items() if v}
     if f:
         print("\n## BSDS F (ODS / OIS)\n\n| variant | segments | line |\n|---|---:|---:|")
