@@ -342,11 +342,9 @@ def _outgrown(subject, pz, fewest, shape):
     ``fewest`` or numbers without room; else None."""
     if subject is None or subject.mode != "auto" or subject.fallback or _fits(pz, fewest)[0]:
         return None
-    from .subject.find import Subject
-    h, w = shape
     why = (f"no clear subject for {pz.stats['dots_asked']} dots: its contours carry "
            f"{pz.n_dots}" + ("" if _fits(pz, fewest)[1] else " and their numbers find no room"))
-    return Subject(np.ones((h, w), bool), (0, 0, w, h), 1.0, True, why, "auto")
+    return _whole_photo(*shape, why)
 
 
 def _puzzle_line(drawing: Drawing, subject, k, level, tpl, page, orientation, seed, span, t,
@@ -391,9 +389,11 @@ def subject_json(subject, photo: Photo) -> dict:
     return out
 
 
-def _whole_photo(h, w):
+def _whole_photo(h, w, reason=""):
+    """The whole photo as the subject: ``all``, or ``auto``'s fallback for ``reason``."""
     from .subject.find import Subject
-    return Subject(np.ones((h, w), bool), (0, 0, w, h), 1.0, False, "", "all")
+    return Subject(np.ones((h, w), bool), (0, 0, w, h), 1.0, bool(reason), reason,
+                   "auto" if reason else "all")
 
 
 def subject_drawing(drawing: Drawing, subject, k: int, level: int, template, page=None,
@@ -668,10 +668,9 @@ def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int 
     puzzle = make_puzzle(drawing, level, dots, difficulty, tpl, title, page, seed,
                          orientation=orientation, subject=drawing.subject, jumps=jumps)
     if puzzle.subject.get("fallback") and not drawing.subject.fallback:
-        h, w = drawing.edges.shape            # fell back for the dots: the mask used is all
-        from .subject.find import Subject
-        drawing = replace(drawing, subject=Subject(np.ones((h, w), bool), (0, 0, w, h), 1.0,
-                                                   True, puzzle.subject["reason"], "auto"))
+        # fell back for the dots: the mask used is all
+        drawing = replace(drawing, subject=_whole_photo(*drawing.edges.shape,
+                                                        puzzle.subject["reason"]))
     return drawing, puzzle
 
 
