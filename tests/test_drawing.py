@@ -33,7 +33,7 @@ def test_catmull_rom_passes_through_points_and_bezier_matches(alpha):
 
 
 def test_simplify_keeps_every_point_within_tolerance():
-    from dotpuzzle.drawing.curves import simplify
+    from dotpuzzle.polyline import simplify
     rng = np.random.default_rng(0)
     for _ in range(20):
         p = np.cumsum(rng.normal(0, 3, (80, 2)), axis=0)

@@ -1,6 +1,8 @@
+import math
 import os
 import numpy as np
 import pytest
+from scipy import ndimage as ndi
 from skimage.color import rgb2lab
 from skimage.morphology import thin as skimage_thin
 
@@ -53,6 +55,27 @@ def test_fdog_finds_the_rim_of_a_disk(disk, mode, tau, sampling, flow):
     ang = np.degrees(np.arctan2(yy - 63.5, xx - 63.5)) % 360
     assert len(np.unique((ang // 10).astype(int))) == 36
 
+
+@pytest.mark.parametrize("sampling", ["bilinear", "nearest"])
+def test_iterated_fdog_recomputes_only_near_changed_edges_with_the_same_bytes(sampling):
+    # each round of fdog_edges computes the DoG again only in the tiles near the edges that
+    # changed; the answer must be the one of filtering the pasted image anew every round
+    rng = np.random.default_rng(3)
+    light = (ndi.gaussian_filter(rng.random((90, 130)), 3) * 400).astype(np.float32)
+    light[30:60, 40:90] -= 25                       # a dark block: edges far from the rest
+    tx, ty = edge_tangent_flow(light)
+    edges, hres = fdog_edges(light, tx, ty, sigma_c=1.5, tau=0.5, iterations=3,
+                             sampling=sampling)
+    img, ref = light, None
+    for _ in range(3):
+        ref = fdog_response(img, tx, ty, 1.5, 3.0, 0.99, sampling=sampling)
+        img = np.where(ref < math.atanh(0.5 - 1), np.float32(0), light)
+    assert np.array_equal(hres, ref)
+    assert np.array_equal(edges, ref < math.atanh(0.5 - 1))
+    assert 0.01 < edges.mean() < 0.5                # edges to paste, and tiles left alone
+    from dotpuzzle.image.fdog import changed_tiles
+    tiles = changed_tiles(edges, 11)
+    assert 0 < tiles.mean() < 1
 
 def _oblique_step(degrees, dark, bright, shift=0.0, size=112):
     # a step of lightness blurred by 1 px, through the centre at `degrees` from the x axis

@@ -120,35 +120,3 @@ def flatten(beziers, step=1.0):
     s = (np.arange(counts.sum()) - np.repeat(first, counts) + 1) / np.repeat(counts, counts)
     pts = bezier_point(bz[seg], s)
     return np.vstack([bz[0, :1, :], pts])
-
-
-def simplify(points, tolerance):
-    """Douglas-Peucker simplification: the points that keep a polyline within ``tolerance``.
-
-    Every point ends up within ``tolerance`` of the simplified polyline (distances to its
-    segments). ``skimage.measure.approximate_polygon`` does the same job, but importing it
-    costs 0.6 s (it pulls in scipy.signal and scipy.stats) on every run of the command.
-    """
-    p = np.asarray(points, float)
-    n = len(p)
-    if n < 3:
-        return p.copy()
-    keep = np.zeros(n, bool)
-    keep[0] = keep[-1] = True
-    stack = [(0, n - 1)]
-    while stack:
-        a, b = stack.pop()
-        if b - a < 2:
-            continue
-        seg = p[a + 1:b]
-        ab = p[b] - p[a]
-        L = np.hypot(*ab)
-        rel = seg - p[a]
-        t = np.clip(rel @ ab / (L * L), 0, 1) if L > 0 else np.zeros(len(rel))
-        d = np.hypot(*(rel - t[:, None] * ab).T)
-        i = int(np.argmax(d))
-        if d[i] > tolerance:
-            m = a + 1 + i
-            keep[m] = True
-            stack += [(a, m), (m, b)]
-    return p[keep]

@@ -27,11 +27,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-from .curves import catmull_rom_bezier, flatten, simplify
+from .curves import catmull_rom_bezier, flatten
 from ..walk.fleury import Walk
 from ..walk.graph import Graph
 from ..params import Params
-from ..polyline import arclength, length as polyline_length, resample
+from ..polyline import arclength, length as polyline_length, resample, simplify
 
 KNOT_SPACING = 6.0   # px between the knots an edge is resampled to
 

@@ -26,7 +26,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .rows import over_rows
+from .rows import over_rows, thread_count
 
 
 @njit(parallel=True, fastmath=True, cache=True, nogil=True)
@@ -130,41 +130,45 @@ def edge_tangent_flow(gray, radius=5, iterations=3, eta=1.0):
 
 
 @njit(fastmath=True, cache=True, nogil=True)
-def _dog_across(img, tx, ty, kernel, out, y0, y1):
+def _dog_across(img, tx, ty, kernel, tiles, rows, out, i0, i1):
     # bilinear samples along the gradient direction, clamped to the image without branches
-    # and in float32, so that the inner loop vectorises with gathers
+    # and in float32, so that the inner loop vectorises with gathers. Only the pixels of the
+    # tiles marked in ``tiles`` (TILE x TILE pixels each), in the tile rows rows[i0:i1].
     h, w = img.shape
     r = kernel.shape[0] // 2
     xmax = np.float32(w - 1.001)
     ymax = np.float32(h - 1.001)
     zero = np.float32(0.0)
-    for y in range(y0, y1):
-        fy0 = np.float32(y)
-        for x in range(w):
-            nx = ty[y, x]           # gradient direction n = tangent rotated back
-            ny = -tx[y, x]
-            fx0 = np.float32(x)
-            acc = np.float32(0.0)
-            for k in range(-r, r + 1):
-                kk = np.float32(k)
-                px = min(max(fx0 + kk * nx, zero), xmax)
-                py = min(max(fy0 + kk * ny, zero), ymax)
-                x0 = np.int64(px)
-                y0 = np.int64(py)
-                ax = px - np.float32(x0)
-                ay = py - np.float32(y0)
-                a = img[y0, x0]
-                b = img[y0, x0 + 1]
-                c = img[y0 + 1, x0]
-                d = img[y0 + 1, x0 + 1]
-                top = a + (b - a) * ax
-                bot = c + (d - c) * ax
-                acc += kernel[k + r] * (top + (bot - top) * ay)
-            out[y, x] = acc
+    for i in range(i0, i1):
+        trow = rows[i]
+        for y in range(trow * TILE, min(h, trow * TILE + TILE)):
+            fy0 = np.float32(y)
+            for xa, xb in _runs(tiles[trow], w):
+                for x in range(xa, xb):
+                    nx = ty[y, x]           # gradient direction n = tangent rotated back
+                    ny = -tx[y, x]
+                    fx0 = np.float32(x)
+                    acc = np.float32(0.0)
+                    for k in range(-r, r + 1):
+                        kk = np.float32(k)
+                        px = min(max(fx0 + kk * nx, zero), xmax)
+                        py = min(max(fy0 + kk * ny, zero), ymax)
+                        x0 = np.int64(px)
+                        y0 = np.int64(py)
+                        ax = px - np.float32(x0)
+                        ay = py - np.float32(y0)
+                        a = img[y0, x0]
+                        b = img[y0, x0 + 1]
+                        c = img[y0 + 1, x0]
+                        d = img[y0 + 1, x0 + 1]
+                        top = a + (b - a) * ax
+                        bot = c + (d - c) * ax
+                        acc += kernel[k + r] * (top + (bot - top) * ay)
+                    out[y, x] = acc
 
 
 @njit(fastmath=True, cache=True, nogil=True)
-def _dog_across_nearest(img, tx, ty, kernel, out, y0, y1):
+def _dog_across_nearest(img, tx, ty, kernel, tiles, rows, out, i0, i1):
     # the nearest pixel of each sample, as open implementations of CLD read the image (e.g.
     # SSARCandy/Coherent-Line-Drawing): one load per tap instead of bilinear's four, 1.8x faster
     h, w = img.shape
@@ -173,19 +177,97 @@ def _dog_across_nearest(img, tx, ty, kernel, out, y0, y1):
     ymax = np.float32(h - 1)
     zero = np.float32(0.0)
     half = np.float32(0.5)
-    for y in range(y0, y1):
-        fy0 = np.float32(y) + half           # floor(p + 1/2) rounds p to its pixel
-        for x in range(w):
-            nx = ty[y, x]
-            ny = -tx[y, x]
-            fx0 = np.float32(x) + half
-            acc = np.float32(0.0)
-            for k in range(-r, r + 1):
-                kk = np.float32(k)
-                px = min(max(fx0 + kk * nx, zero), xmax)
-                py = min(max(fy0 + kk * ny, zero), ymax)
-                acc += kernel[k + r] * img[np.int64(py), np.int64(px)]
-            out[y, x] = acc
+    for i in range(i0, i1):
+        trow = rows[i]
+        for y in range(trow * TILE, min(h, trow * TILE + TILE)):
+            fy0 = np.float32(y) + half           # floor(p + 1/2) rounds p to its pixel
+            for xa, xb in _runs(tiles[trow], w):
+                for x in range(xa, xb):
+                    nx = ty[y, x]
+                    ny = -tx[y, x]
+                    fx0 = np.float32(x) + half
+                    acc = np.float32(0.0)
+                    for k in range(-r, r + 1):
+                        kk = np.float32(k)
+                        px = min(max(fx0 + kk * nx, zero), xmax)
+                        py = min(max(fy0 + kk * ny, zero), ymax)
+                        acc += kernel[k + r] * img[np.int64(py), np.int64(px)]
+                    out[y, x] = acc
+
+
+TILE = 4
+
+
+@njit(cache=True, nogil=True)
+def _runs(marked, w):
+    """The pixel ranges [xa, xb) of the runs of marked tiles in one tile row."""
+    out = []
+    n = marked.shape[0]
+    j = 0
+    while j < n:
+        if not marked[j]:
+            j += 1
+            continue
+        k = j
+        while k < n and marked[k]:
+            k += 1
+        out.append((j * TILE, min(w, k * TILE)))
+        j = k
+    return out
+
+
+def _tile_rows(n_rows):
+    """The tile rows interleaved by thread (0, 2, 4, ..., 1, 3, ...), so that
+    :func:`~dotpuzzle.image.rows.over_rows`'s equal bands share a picture's busy rows."""
+    count = max(1, min(thread_count(), n_rows))
+    return np.concatenate([np.arange(k, n_rows, count) for k in range(count)]).astype(np.int64)
+
+
+def changed_tiles(edges, reach):
+    """The tiles whose pixels read, within ``reach`` pixels (per axis), a pixel of ``edges``.
+
+    An iteration of FDoG changes the image only at the edges it pastes back, so the DoG of a
+    pixel whose samples all lie farther than that is the one the previous round computed.
+    """
+    h, w = edges.shape
+    th, tw = -(-h // TILE), -(-w // TILE)
+    pad = np.zeros((th * TILE, tw * TILE), bool)
+    pad[:h, :w] = edges
+    occupied = pad.reshape(th, TILE, tw, TILE).any(axis=(1, 3))
+    # |floor(a / T) - floor(b / T)| <= ceil(|a - b| / T): dilate by that many tiles
+    d = -(-reach // TILE)
+    return _dilate_square(occupied, d)
+
+
+def _dilate_square(marked, d):
+    # a Chebyshev dilation by d cells as two running maxima (separable, exact)
+    out = marked.copy()
+    for axis in (0, 1):
+        src = out.copy()
+        n = src.shape[axis]
+        for k in range(1, d + 1):
+            if k >= n:
+                break
+            lo = [slice(None)] * 2
+            hi = [slice(None)] * 2
+            lo[axis], hi[axis] = slice(k, None), slice(None, -k)
+            out[tuple(lo)] |= src[tuple(hi)]
+            out[tuple(hi)] |= src[tuple(lo)]
+    return out
+
+
+def dog_across(img, tx, ty, kernel, sampling="bilinear", out=None, tiles=None):
+    """F of CLD eq. 6-7 at every pixel, or, with ``out`` and ``tiles``, only in the marked
+    tiles of ``out`` (the rest kept as they are)."""
+    h, w = img.shape
+    if out is None:
+        out = np.empty_like(img)
+    if tiles is None:
+        tiles = np.ones((-(-h // TILE), -(-w // TILE)), bool)
+    rows = _tile_rows(tiles.shape[0])
+    over_rows(_dog_across_nearest if sampling == "nearest" else _dog_across, len(rows), img,
+              tx, ty, kernel, tiles, rows, out)
+    return out
 
 
 @njit(cache=True, nogil=True)
@@ -512,21 +594,29 @@ def fdog_response(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, steps=N
         response, a faint one half.
     """
     img = np.ascontiguousarray(lightness, dtype=np.float32)
-    sigma_s = 1.6 * sigma_c
-    r = int(math.ceil(truncate * sigma_s))
-    kernel = (_gauss(sigma_c, r) - rho * _gauss(sigma_s, r)).astype(np.float32)
-    f = np.empty_like(img)
-    over_rows(_dog_across_nearest if sampling == "nearest" else _dog_across, img.shape[0], img, tx,
-              ty, kernel, f)
-    s = np.arange(_flow_length(sigma_m) + 1, dtype=np.float64)
-    gauss = np.exp(-s * s / (2 * sigma_m * sigma_m)).astype(np.float32)
+    kernel = dog_kernel(sigma_c, rho, truncate)
     if steps is None:
         steps = _flow_table(tx, ty, sigma_m, flow_sampling)
+    return _integrate(dog_across(img, tx, ty, kernel, sampling), steps, sigma_m, flow_sampling)
+
+
+def dog_kernel(sigma_c, rho, truncate=3.0):
+    """The DoG across the flow, G_sc - rho G_ss with sigma_s = 1.6 sigma_c (CLD eq. 7), out to
+    ``truncate`` surround sigmas."""
+    sigma_s = 1.6 * sigma_c
+    r = int(math.ceil(truncate * sigma_s))
+    return (_gauss(sigma_c, r) - rho * _gauss(sigma_s, r)).astype(np.float32)
+
+
+def _integrate(f, steps, sigma_m, flow_sampling):
+    # H = the Gaussian integration of F along the flow curves (CLD eq. 9)
+    s = np.arange(_flow_length(sigma_m) + 1, dtype=np.float64)
+    gauss = np.exp(-s * s / (2 * sigma_m * sigma_m)).astype(np.float32)
     if flow_sampling == "nearest":
-        hres = np.empty(img.size, np.float32)
+        hres = np.empty(f.size, np.float32)
         _integrate_along(f.ravel(), steps, gauss, hres)
-        return hres.reshape(img.shape)
-    hres = np.empty_like(img)
+        return hres.reshape(f.shape)
+    hres = np.empty_like(f)
     if steps[1] is None:
         _integrate_rounded(f, steps[0], gauss, hres)
     else:
@@ -553,12 +643,20 @@ def fdog_edges(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, tau=0.35, 
     # H < 0 and 1 + tanh(H) < tau is H < atanh(tau - 1) (for tau >= 1 just H < 0): one
     # comparison instead of a tanh per pixel
     limit = -math.inf if tau <= 0 else (math.atanh(tau - 1.0) if tau < 1 else 0.0)
+    kernel = dog_kernel(sigma_c, rho, truncate)
+    reach = kernel.shape[0] // 2 + 1          # how far (per axis) a pixel's DoG reads
     img = base
     edges = np.zeros(img.shape, dtype=bool)
-    hres = None
+    pasted = edges
+    f = hres = None
     for _ in range(iterations):
-        hres = fdog_response(img, tx, ty, sigma_c, sigma_m, rho, steps, truncate, sampling,
-                             flow_sampling)
+        # a pixel's F reads the image within ``reach`` of it, and a round changes the image
+        # only where the edges pasted back changed: F is computed again only near those
+        # (the same bytes as computing it anew)
+        f = dog_across(img, tx, ty, kernel, sampling) if f is None else dog_across(
+            img, tx, ty, kernel, sampling, out=f, tiles=changed_tiles(edges != pasted, reach))
+        pasted = edges
+        hres = _integrate(f, steps, sigma_m, flow_sampling)
         if mode == "minmax":
             # the other reading of the threshold: H min-max normalised to [0, 1] per image
             lo, hi = float(hres.min()), float(hres.max())

@@ -24,10 +24,10 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage as ndi
 from scipy.spatial import cKDTree
-from skimage.measure import approximate_polygon, find_contours
+from skimage.measure import find_contours
 
 from ..image.edges import Edges
-from ..polyline import length
+from ..polyline import length, simplify
 
 
 def mask_outline(mask, edge_points=None, snap_px=3.0, min_share=0.08):
@@ -66,7 +66,7 @@ def _snap_ring(ring, tree, snap_px):
         ring[near] = tree.data[i[near]]
     # snapping pulls neighbours onto one pixel of the line: smooth along the ring (wrapping)
     ring = ndi.gaussian_filter1d(ring, 1.5, axis=0, mode="wrap")
-    ring = approximate_polygon(np.vstack([ring, ring[:1]]), 0.4)
+    ring = simplify(np.vstack([ring, ring[:1]]), 0.4)
     return ring if np.array_equal(ring[0], ring[-1]) else np.vstack([ring, ring[:1]])
 
 
@@ -103,7 +103,7 @@ def inner_pieces(edges: Edges, mask, level, margin_px=5.0, min_px=12.0):
 def turn_cost(poly, tolerance_px) -> int:
     """Dots a contour needs to be drawn within ``tolerance_px``: its Douglas-Peucker vertices
     (a closed contour's first and last are one dot)."""
-    n = len(approximate_polygon(np.asarray(poly, float), tolerance_px))
+    n = len(simplify(np.asarray(poly, float), tolerance_px))
     closed = len(poly) > 2 and np.array_equal(poly[0], poly[-1])
     return max(2, n - 1 if closed else n)
 
