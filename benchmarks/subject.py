@@ -12,6 +12,9 @@
   scorers read as the whole frame).
 - ``--sheet``: a contact sheet, every photo with its mask's outline (red; a fallback gets the
   rejected candidate's outline in yellow and a yellow frame), thumbnails in a grid.
+- ``--rect-margin M``: ``rect`` mode instead of ``auto`` on the photos with ground truth (the
+  others are skipped), the rectangle being the true mask's box grown by M (a share of the
+  photo's width and height, e.g. 0.05) on each side: what a user who drags a box gets.
 - ``--runs``: timing runs per photo on the first five photos (median reported).
 - ``--set``: a keyword of ``find_subject`` (size, segments, iterations, gamma, prior,
   pixel_iterations).
@@ -107,6 +110,7 @@ def main(argv=None):
     ap.add_argument("--set", action="append")
     ap.add_argument("-v", action="store_true", help="one line a photo")
     ap.add_argument("--candidates", action="store_true", help="the candidate-selection study")
+    ap.add_argument("--rect-margin", type=float, help="rect mode: the true box + this share")
     args = ap.parse_args(argv)
     opts = _options(args.set)
     photos = sorted(p for p in args.images.iterdir() if p.suffix.lower() in (".jpg", ".png"))
@@ -115,12 +119,18 @@ def main(argv=None):
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
     ious, fallbacks, thumbs, times = {}, [], [], []
+    if args.rect_margin is not None:
+        photos = [p for p in photos if args.truth and (args.truth / f"{p.stem}.png").exists()]
     for k, path in enumerate(photos):
         photo = load_photo(path)
         runs = args.runs if k < 5 else 1
+        how = {"mode": "auto"}
+        if args.rect_margin is not None:
+            how = {"mode": "rect", "rect": _true_box(args.truth / f"{path.stem}.png",
+                                                     photo, args.rect_margin)}
         for _ in range(runs):
             t, c = time.perf_counter(), time.process_time()
-            subject = find_subject(photo.image, "auto", **opts)
+            subject = find_subject(photo.image, **how, **opts)
             if k < 5:
                 times.append((time.perf_counter() - t, time.process_time() - c))
         truth = args.truth / f"{path.stem}.png" if args.truth else None
@@ -142,7 +152,7 @@ def main(argv=None):
     if args.sheet:
         _sheet(thumbs, args.sheet)
     wall, cpu = np.median(np.array(times), 0) * 1e3
-    print(f"{len(photos)} photos; find_subject(auto) median {wall:.0f} ms wall, {cpu:.0f} ms CPU "
+    print(f"{len(photos)} photos; find_subject({how['mode']}) median {wall:.0f} ms wall, {cpu:.0f} ms CPU "
           f"(first 5 photos x {args.runs} runs, at the working size, 1024 px long side; "
           f"load average {os.getloadavg()[0]:.1f})")
     print(f"fallbacks: {len(fallbacks)} of {len(photos)}")
@@ -154,6 +164,18 @@ def main(argv=None):
         print(f"ground truth: {len(v)} photos; mean IoU {v.mean():.3f}; IoU >= 0.5: "
               f"{(v >= 0.5).sum()}; >= 0.7: {(v >= 0.7).sum()}; worst: {worst}")
         print(_halves(ious))
+
+
+def _true_box(truth, photo, margin):
+    """The ground truth's bounding box grown by ``margin`` of the photo's size, in working
+    pixels (as a user would drag it round the subject)."""
+    gt = np.asarray(Image.open(truth).convert("L")) >= 128
+    ys, xs = np.nonzero(gt)
+    h, w = gt.shape
+    box = (max(0, xs.min() - margin * w), max(0, ys.min() - margin * h),
+           min(w, xs.max() + 1 + margin * w), min(h, ys.max() + 1 + margin * h))
+    sx, sy = photo.image.shape[1] / w, photo.image.shape[0] / h
+    return (box[0] * sx, box[1] * sy, box[2] * sx, box[3] * sy)
 
 
 def _halves(ious):

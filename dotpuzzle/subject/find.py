@@ -38,6 +38,12 @@ ITERATIONS = 3
 #: GrabCut's smoothness weight gamma, and the weight of the saliency prior
 GAMMA = 20.0
 PRIOR = 1.0
+#: The same inside a rectangle: GrabCut's own data term (no saliency prior: the rectangle
+#: already says where the subject is, and the prior pulled the cut onto the crop's most
+#: distinct part) and a weaker smoothness that keeps legs and wheels. On the 40 subject masks
+#: of BSDS500 val, each boxed with a 5% margin: mean IoU 0.616 -> 0.663 (both halves rose)
+RECT_GAMMA = 10.0
+RECT_PRIOR = 0.0
 #: GrabCut iterations on pixels, after those on superpixels
 PIXEL_ITERATIONS = 2
 #: The box the pixel iterations may change: the first cut's bounding box, grown by this share
@@ -82,7 +88,7 @@ def _subject(mask, mode, fallback=False, reason=""):
 
 def find_subject(image: np.ndarray, mode: str = "auto", *, rect=None, mask=None,
                  size: int = SIZE, segments: int = SEGMENTS, iterations: int = ITERATIONS,
-                 gamma: float = GAMMA, prior: float = PRIOR,
+                 gamma: float | None = None, prior: float | None = None,
                  pixel_iterations: int = PIXEL_ITERATIONS) -> Subject:
     """The subject of a photo.
 
@@ -102,8 +108,9 @@ def find_subject(image: np.ndarray, mode: str = "auto", *, rect=None, mask=None,
     size : int
         Long side, in pixels, of the copy the stage computes on.
     segments, iterations, gamma, prior, pixel_iterations
-        Superpixels, GrabCut iterations (on superpixels), smoothness weight, saliency-prior
-        weight, GrabCut iterations on pixels.
+        Superpixels, GrabCut iterations (on superpixels), smoothness weight (default
+        ``GAMMA``, ``RECT_GAMMA`` in a rectangle), saliency-prior weight (``PRIOR``,
+        ``RECT_PRIOR``), GrabCut iterations on pixels.
 
     Returns
     -------
@@ -121,9 +128,12 @@ def find_subject(image: np.ndarray, mode: str = "auto", *, rect=None, mask=None,
         return _subject(np.ones((h, w), bool), "all")
     if mode == "mask":
         return _subject(_given_mask(mask, (h, w)), "mask")
+    boxed = mode == "rect"
+    gamma = (RECT_GAMMA if boxed else GAMMA) if gamma is None else gamma
+    prior = (RECT_PRIOR if boxed else PRIOR) if prior is None else prior
     options = dict(size=size, segments=segments, iterations=iterations, gamma=gamma,
                    prior=prior, pixel_iterations=pixel_iterations)
-    if mode == "rect":
+    if boxed:
         box = _check_rect(rect, w, h)
         found, verdict = subject_mask(image, rect=box, **options)
         if found.any():
