@@ -143,6 +143,13 @@ def test_judgement_rules():
     band = np.zeros((100, 100), bool)
     band[40:60, :] = True
     assert "side to side" in judge(band).reason
+    # a band thinner at one side than the other (cloud over a horizon): 7 of 100 rows there
+    thin = np.zeros((100, 100), bool)
+    thin[30:60, :50] = True
+    thin[40:47, 50:] = True
+    assert "side to side" in judge(thin).reason
+    thin[40:45, 50:] = False                 # 2 rows: a subject that grazes the side
+    assert "side to side" not in judge(thin).reason
     ok = np.zeros((100, 100), bool)
     ok[30:70, 25:75] = True
     assert judge(ok).clear and judge(ok).reason == ""

@@ -77,7 +77,7 @@ class Verdict:
 
 
 def judge(mask: np.ndarray, min_area: float = 0.01, max_area: float = 0.7,
-          max_frame: float = 0.35, max_side: float = 0.45, span: float = 0.1,
+          max_frame: float = 0.35, max_side: float = 0.45, span: float = 0.06,
           max_pieces: int = 3, main_piece: float = 0.7) -> Verdict:
     """Whether ``mask`` is a clear subject: not too small, too large, along the frame, or
     scattered.
@@ -97,7 +97,8 @@ def judge(mask: np.ndarray, min_area: float = 0.01, max_area: float = 0.7,
         A mask touching both the left and the right side, each over this share of the height
         (not counting the bottom quarter, where a bust's shoulders are), or both the top and
         the bottom over this share of the width, spans the photo: a band of landscape, not a
-        subject.
+        subject. (0.06: a band of cloud over the giraffes of BSDS 253055 covers 9% of the right
+        side; on the 100 BSDS500 val photos no other verdict changes between 0.05 and 0.1.)
     max_pieces : int
         The most pieces a subject is in.
     main_piece : float
