@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -67,28 +68,83 @@ def dot_radii(k, radius, marker_radius=None):
 def allowed_boxes(flat, xy, radii, area):
     """Which boxes ``flat`` (n, 4) lie inside ``area`` and clear of every dot (its own too).
 
+    Each box is tested against the dots near its centre, within its half diagonal plus the
+    largest radius (:func:`_dot_hits`); where more than :data:`NEAREST` dots lie that near,
+    only the nearest of them, as the placement always has.
+
     Returns
     -------
     allowed : ndarray of bool, shape (n,)
-    centers : ndarray, shape (n, 2)
-    half_diag : ndarray, shape (n,)
-        The boxes' centres and half diagonals, which the overlap search reuses.
     """
-    k = len(xy)
     x0, y0, x1, y1 = area
     allowed = (flat[:, 0] >= x0) & (flat[:, 1] >= y0) & (flat[:, 2] <= x1) & (flat[:, 3] <= y1)
-    # test only the nearest dots of each candidate
-    centers = 0.5 * (flat[:, :2] + flat[:, 2:])
+    if len(xy) == 0:
+        return allowed
+    flat = np.ascontiguousarray(flat, np.float64)
     half_diag = 0.5 * np.hypot(flat[:, 2] - flat[:, 0], flat[:, 3] - flat[:, 1])
     reach = float(half_diag.max() + radii.max())
-    nk = min(k, 48)
+    hits, near = _dot_hits(flat, np.ascontiguousarray(xy, np.float64),
+                           np.asarray(radii, np.float64), reach)
+    crowded = near > NEAREST
+    if crowded.any():
+        hits[crowded] = _nearest_hits(flat[crowded], xy, radii, reach)
+    return allowed & ~hits
+
+
+NEAREST = 48     # dots tested per box where more lie near it
+
+
+def _nearest_hits(flat, xy, radii, reach):
+    """Whether each box meets one of the :data:`NEAREST` dots nearest its centre."""
+    k = len(xy)
+    nk = min(k, NEAREST)
+    centers = 0.5 * (flat[:, :2] + flat[:, 2:])
     _, ids = cKDTree(xy).query(centers, nk, distance_upper_bound=reach)
     ids = np.asarray(ids).reshape(len(flat), nk)
     valid = ids < k
     ids_c = np.where(valid, ids, 0)
-    hits = _circle_hits_box(flat[:, None, :], xy[ids_c], radii[ids_c]) & valid
-    allowed &= ~hits.any(axis=1)
-    return allowed, centers, half_diag
+    return (_circle_hits_box(flat[:, None, :], xy[ids_c], radii[ids_c]) & valid).any(axis=1)
+
+
+@numba.njit(cache=True, nogil=True)
+def _dot_hits(flat, xy, radii, reach):
+    """Whether each box meets a dot's disc, and how many dots lie within ``reach`` of its
+    centre (a little more: a bound). The dots are binned on a grid of cells ``reach`` wide,
+    so each box looks at the 3 x 3 cells around its centre."""
+    n, k = len(flat), len(xy)
+    cell = reach * 1.001 + 1e-9
+    lx, ly = xy[:, 0].min(), xy[:, 1].min()
+    nx = int((xy[:, 0].max() - lx) / cell) + 1
+    ny = int((xy[:, 1].max() - ly) / cell) + 1
+    start = np.zeros(nx * ny + 1, np.int64)
+    of = np.empty(k, np.int64)
+    for m in range(k):
+        of[m] = int((xy[m, 1] - ly) / cell) * nx + int((xy[m, 0] - lx) / cell)
+        start[of[m] + 1] += 1
+    for g in range(nx * ny):
+        start[g + 1] += start[g]
+    members, fill = np.empty(k, np.int64), start[:-1].copy()
+    for m in range(k):
+        members[fill[of[m]]] = m
+        fill[of[m]] += 1
+    hits, near = np.zeros(n, np.bool_), np.zeros(n, np.int64)
+    bound = (reach * (1 + 1e-9)) ** 2
+    for b in range(n):
+        cx, cy = 0.5 * (flat[b, 0] + flat[b, 2]), 0.5 * (flat[b, 1] + flat[b, 3])
+        gx, gy = int(np.floor((cx - lx) / cell)), int(np.floor((cy - ly) / cell))
+        for yy in range(max(gy - 1, 0), min(gy + 2, ny)):
+            for xx in range(max(gx - 1, 0), min(gx + 2, nx)):
+                g = yy * nx + xx
+                for p in range(start[g], start[g + 1]):
+                    m = members[p]
+                    px, py = xy[m, 0], xy[m, 1]
+                    if (px - cx) ** 2 + (py - cy) ** 2 <= bound:
+                        near[b] += 1
+                    x = min(max(px, flat[b, 0]), flat[b, 2])
+                    y = min(max(py, flat[b, 1]), flat[b, 3])
+                    if (x - px) ** 2 + (y - py) ** 2 < radii[m] * radii[m]:
+                        hits[b] = True
+    return hits, near
 
 
 def line_cover(flat, line_pts, line_step):
@@ -135,24 +191,50 @@ def label_costs(base, flat, allowed, line_pts, line_step):
     return cost, covers
 
 
-def conflicts(flat, owner, centers, half_diag, allowed):
-    """For every box, the allowed boxes of other dots it overlaps (a list of index arrays)."""
+def conflicts(flat, owner, allowed):
+    """For every box, the allowed boxes of other dots it overlaps, as CSR lists.
+
+    Returns
+    -------
+    ptr : ndarray of int, shape (n + 1,)
+    nbr : ndarray of int
+        Box j overlaps the boxes ``nbr[ptr[j]:ptr[j + 1]]``.
+    """
     ok_idx = np.flatnonzero(allowed)
-    ca = cb = np.zeros(0, np.int64)
-    if len(ok_idx) > 1:
-        tree = cKDTree(centers[ok_idx])
-        pairs = tree.query_pairs(2 * half_diag[ok_idx].max() + 1e-6, output_type="ndarray")
-        if len(pairs):
-            a, b = ok_idx[pairs[:, 0]], ok_idx[pairs[:, 1]]
-            A, B = flat[a], flat[b]
-            hit = (owner[a] != owner[b]) & (A[:, 0] < B[:, 2]) & (B[:, 0] < A[:, 2]) \
-                & (A[:, 1] < B[:, 3]) & (B[:, 1] < A[:, 3])
-            ca, cb = np.concatenate([a[hit], b[hit]]), np.concatenate([b[hit], a[hit]])
-    # as CSR lists
-    order = np.argsort(ca, kind="stable")
-    ca, cb = ca[order], cb[order]
-    ptr = np.searchsorted(ca, np.arange(len(flat) + 1))
-    return [cb[ptr[j]:ptr[j + 1]] for j in range(len(flat))]
+    order = ok_idx[np.argsort(flat[ok_idx, 0], kind="stable")]
+    return _overlaps(np.ascontiguousarray(flat, np.float64), np.asarray(owner, np.int64), order)
+
+
+@numba.njit(cache=True, nogil=True)
+def _overlaps(flat, owner, order):
+    """Sweep over the boxes ``order`` (sorted by left edge): each box meets only those that
+    start before it ends. Two passes, a count then the lists."""
+    n = len(flat)
+    count = np.zeros(n + 1, np.int64)
+    for fill in range(2):
+        if fill:
+            ptr = np.zeros(n + 1, np.int64)
+            for j in range(n):
+                ptr[j + 1] = ptr[j] + count[j]
+            nbr = np.empty(ptr[n], np.int64)
+            at = ptr[:n].copy()
+        for p in range(len(order)):
+            a = order[p]
+            for q in range(p + 1, len(order)):
+                b = order[q]
+                if flat[b, 0] >= flat[a, 2]:
+                    break
+                if owner[a] != owner[b] and flat[a, 0] < flat[b, 2] \
+                        and flat[a, 1] < flat[b, 3] and flat[b, 1] < flat[a, 3]:
+                    if fill:
+                        nbr[at[a]] = b
+                        nbr[at[b]] = a
+                        at[a] += 1
+                        at[b] += 1
+                    else:
+                        count[a] += 1
+                        count[b] += 1
+    return ptr, nbr
 
 
 @dataclass
@@ -163,8 +245,9 @@ class Choice:
     ----------
     cost : ndarray, shape (K, C)
         Each candidate's cost, inf where not allowed.
-    conflicts : list of ndarray
-        Per flat candidate (i * C + c), the candidates it overlaps.
+    ptr, nbr : ndarray of int
+        Per flat candidate f = i * C + c, the candidates it overlaps, ``nbr[ptr[f]:ptr[f + 1]]``
+        (:func:`conflicts`).
     choice : ndarray of int, shape (K,)
         Each dot's candidate, -1 for none.
     overlap : ndarray of int, shape (K * C,)
@@ -172,7 +255,8 @@ class Choice:
     """
 
     cost: np.ndarray
-    conflicts: list
+    ptr: np.ndarray
+    nbr: np.ndarray
     choice: np.ndarray
     overlap: np.ndarray
 
@@ -182,13 +266,7 @@ class Choice:
 
     def choose(self, i, c):
         """Give dot i candidate c (-1: none), keeping ``overlap`` up to date."""
-        C = self.n_candidates
-        old = self.choice[i]
-        if old >= 0:
-            self.overlap[self.conflicts[i * C + old]] -= 1
-        self.choice[i] = c
-        if c >= 0:
-            self.overlap[self.conflicts[i * C + c]] += 1
+        _choose(self.ptr, self.nbr, self.choice, self.overlap, self.n_candidates, i, c)
 
     def energies(self, i):
         """Cost plus overlap penalty of each of dot i's candidates, against the others."""
@@ -196,50 +274,109 @@ class Choice:
         return self.cost[i] + OVERLAP_PENALTY * self.overlap[i * C:(i + 1) * C]
 
     def energy(self, i, c):
-        return self.cost[i, c] + OVERLAP_PENALTY * self.overlap[i * self.n_candidates + c]
+        return _energy(self.cost, self.overlap, i, c)
+
+
+# The search makes some 10^5 single-label moves per placement, and a placement runs several
+# times per puzzle (smaller type, fewer dots): its loops are numba kernels over the Choice's
+# arrays, one move at a time as in Python, drawing from the same Generator in the same order.
+
+@numba.njit(cache=True, nogil=True)
+def _choose(ptr, nbr, choice, overlap, C, i, c):
+    old = choice[i]
+    if old >= 0:
+        f = i * C + old
+        for m in range(ptr[f], ptr[f + 1]):
+            overlap[nbr[m]] -= 1
+    choice[i] = c
+    if c >= 0:
+        f = i * C + c
+        for m in range(ptr[f], ptr[f + 1]):
+            overlap[nbr[m]] += 1
+
+
+@numba.njit(cache=True, nogil=True)
+def _energy(cost, overlap, i, c):
+    # c = -1 reads the last candidate, as numpy's indexing does
+    return cost[i, c] + OVERLAP_PENALTY * overlap[i * cost.shape[1] + c]
+
+
+@numba.njit(cache=True, nogil=True)
+def _best(cost, overlap, i):
+    """The first of dot i's candidates with the least energy (``np.argmin``)."""
+    C = cost.shape[1]
+    arg, best = 0, cost[i, 0] + OVERLAP_PENALTY * overlap[i * C]
+    for c in range(1, C):
+        e = cost[i, c] + OVERLAP_PENALTY * overlap[i * C + c]
+        if e < best:
+            arg, best = c, e
+    return arg
+
+
+@numba.njit(cache=True, nogil=True)
+def _greedy(cost, ptr, nbr, choice, overlap, order, n_ok):
+    for i in order:
+        if n_ok[i] > 0:
+            _choose(ptr, nbr, choice, overlap, cost.shape[1], i, _best(cost, overlap, i))
+
+
+@numba.njit(cache=True, nogil=True)
+def _anneal(cost, ptr, nbr, choice, overlap, movable, opt_ptr, opts, rng, steps):
+    C = cost.shape[1]
+    temp0, temp1 = 20.0, 0.05
+    for t in range(steps):
+        i = movable[rng.integers(0, len(movable))]
+        c = opts[opt_ptr[i] + rng.integers(0, opt_ptr[i + 1] - opt_ptr[i])]
+        cur = choice[i]
+        if c == cur:
+            continue
+        # the change: own cost, and overlaps with the others' current labels
+        _choose(ptr, nbr, choice, overlap, C, i, -1)
+        d = _energy(cost, overlap, i, c) - _energy(cost, overlap, i, cur)
+        if d <= 0:
+            take = True
+        else:
+            temp = temp0 * (temp1 / temp0) ** (t / max(steps - 1, 1))
+            take = rng.random() < math.exp(-d / temp)
+        _choose(ptr, nbr, choice, overlap, C, i, c if take else cur)
+
+
+@numba.njit(cache=True, nogil=True)
+def _settle(cost, ptr, nbr, choice, overlap, movable, sweeps):
+    C = cost.shape[1]
+    for _ in range(sweeps):
+        changed = False
+        for i in movable:
+            cur = choice[i]
+            _choose(ptr, nbr, choice, overlap, C, i, -1)
+            c = _best(cost, overlap, i)
+            _choose(ptr, nbr, choice, overlap, C, i, c)
+            changed |= c != cur
+        if not changed:
+            break
 
 
 def greedy_start(ch, n_ok):
     """The dots with fewest allowed candidates first, each at its best place given those
     before it; dots with none stay without."""
-    for i in np.argsort(n_ok, kind="stable"):
-        if n_ok[i] == 0:
-            continue
-        ch.choose(i, int(np.argmin(ch.energies(i))))
+    _greedy(ch.cost, ch.ptr, ch.nbr, ch.choice, ch.overlap,
+            np.argsort(n_ok, kind="stable"), np.asarray(n_ok, np.int64))
 
 
 def anneal(ch, movable, rng, steps):
-    """Simulated annealing on single-label moves of the dots ``movable``."""
-    temp0, temp1 = 20.0, 0.05
-    for t in range(steps):
-        temp = temp0 * (temp1 / temp0) ** (t / max(steps - 1, 1))
-        i = int(movable[rng.integers(len(movable))])
-        opts = np.flatnonzero(np.isfinite(ch.cost[i]))
-        c = int(opts[rng.integers(len(opts))])
-        cur = ch.choice[i]
-        if c == cur:
-            continue
-        # the change: own cost, and overlaps with the others' current labels
-        ch.choose(i, -1)
-        d = ch.energy(i, c) - ch.energy(i, cur)
-        if d <= 0 or rng.random() < math.exp(-d / temp):
-            ch.choose(i, c)
-        else:
-            ch.choose(i, cur)
+    """Simulated annealing on single-label moves of the dots ``movable``: a random dot, a
+    random allowed candidate for it, taken if the energy falls, else with probability
+    exp(-rise / T), T falling geometrically from 20 to 0.05."""
+    ok = np.isfinite(ch.cost)
+    opt_ptr = np.concatenate([[0], np.cumsum(ok.sum(axis=1))])
+    _anneal(ch.cost, ch.ptr, ch.nbr, ch.choice, ch.overlap, np.asarray(movable, np.int64),
+            opt_ptr, np.nonzero(ok)[1].astype(np.int64), rng, int(steps))
 
 
 def settle(ch, movable, sweeps=3):
     """Greedy sweeps that move every label to its best place, until none moves."""
-    for _ in range(sweeps):
-        changed = False
-        for i in movable:
-            cur = ch.choice[i]
-            ch.choose(i, -1)
-            c = int(np.argmin(ch.energies(i)))
-            ch.choose(i, c)
-            changed |= c != cur
-        if not changed:
-            break
+    _settle(ch.cost, ch.ptr, ch.nbr, ch.choice, ch.overlap, np.asarray(movable, np.int64),
+            int(sweeps))
 
 
 def place_labels(xy, sizes, radius, area, line_pts, line_step, marker_radius=None,
@@ -281,11 +418,10 @@ def place_labels(xy, sizes, radius, area, line_pts, line_step, marker_radius=Non
     C = cand.shape[1]
     flat = cand.reshape(-1, 4)
     owner = np.repeat(np.arange(k), C)
-    allowed, centers, half_diag = allowed_boxes(flat, xy, dot_radii(k, radius, marker_radius),
-                                                area)
+    allowed = allowed_boxes(flat, xy, dot_radii(k, radius, marker_radius), area)
     cost, covers = label_costs(base, flat, allowed, line_pts, line_step)
-    ch = Choice(cost.reshape(k, C), conflicts(flat, owner, centers, half_diag, allowed),
-                np.full(k, -1), np.zeros(k * C, np.int64))
+    ch = Choice(cost.reshape(k, C), *conflicts(flat, owner, allowed), np.full(k, -1),
+                np.zeros(k * C, np.int64))
     n_ok = np.isfinite(ch.cost).sum(axis=1)
     greedy_start(ch, n_ok)
     # annealing focused on labels in trouble, then a settling sweep
