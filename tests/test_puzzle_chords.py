@@ -69,3 +69,68 @@ def test_optimal_against_every_choice():
     idx = [int(np.argmin(abs(s - a))) for a in at]
     best = min(_cost(p, (0,) + c + (13,)) for c in itertools.combinations(range(1, 13), 3))
     assert _cost(p, idx) == pytest.approx(best, rel=1e-9)
+
+
+def _ref_optimal_vertices(p, k, span, min_gap, lower, pinned):
+    """PV eq. 2 vertex count by vertex count, E(a, b) computed where it is needed."""
+    from dotpuzzle.puzzle.chords import _chord_error, _prefix_sums
+    n = len(p)
+    s = _prefix_sums(p)
+    cost = np.full((k, n), np.inf)
+    back = np.full((k, n), -1)
+    cost[0, 0] = 0.0
+    for j in range(1, k):
+        for b in range(j, n - (k - 1 - j)):
+            best, arg = np.inf, -1
+            for a in range(max(lower[b], b - span, 0), b):
+                if cost[j - 1, a] == np.inf:
+                    continue
+                if np.sum((p[b] - p[a]) ** 2) < min_gap ** 2 and not (pinned[a] and pinned[b]):
+                    continue
+                c = cost[j - 1, a] + _chord_error(p, s, a, b)
+                if c < best:
+                    best, arg = c, a
+            cost[j, b], back[j, b] = best, arg
+    if cost[k - 1, n - 1] == np.inf:
+        return np.zeros(0, np.int64)
+    out, b = [], n - 1
+    for j in range(k - 1, -1, -1):
+        out.append(b)
+        b = back[j, b]
+    return np.array(out[::-1])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_optimal_vertices_kernel_against_the_count_by_count_search(seed):
+    from dotpuzzle.puzzle.chords import _optimal_vertices
+    rng = np.random.default_rng(seed)
+    n, k = 120, [5, 12, 30, 60][seed]
+    p = np.cumsum(rng.normal(0, 1.0, (n, 2)), axis=0)
+    lower = np.zeros(n, np.int64)
+    pinned = np.zeros(n, bool)
+    pinned[[0, n - 1, 50]] = True
+    lower[51:] = 50
+    span, gap = max(16, 10 * n // (k - 1)), 0.8
+    got = _optimal_vertices(p, k, span, gap, lower, pinned)
+    want = _ref_optimal_vertices(p, k, span, gap, lower, pinned)
+    assert len(got) == k and np.array_equal(got, want)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_offenders_against_every_chord(seed):
+    """Only the chords a dot comes near are measured in numpy: the same pairs as all."""
+    from dotpuzzle.puzzle import chords
+    rng = np.random.default_rng(seed)
+    xy = np.cumsum(rng.normal(0, 1.5, (150, 2)), axis=0)
+    gap, clear = 0.8, 0.6
+    d = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1))
+    np.fill_diagonal(d, np.inf)
+    want = {(int(i), int(j)) for i, j in zip(*np.nonzero(np.triu(d < gap)))}
+    for i in range(len(xy) - 1):
+        dist = chords._to_segment(xy, xy[i], xy[i + 1])
+        dist[[i, i + 1]] = np.inf
+        for j in np.flatnonzero(dist < clear):
+            end = i if d[j, i] <= d[j, i + 1] else i + 1
+            want.add((min(int(j), end), max(int(j), end)))
+    got = chords._offenders(xy, gap, clear)
+    assert got == sorted(want) and len(got) > 5

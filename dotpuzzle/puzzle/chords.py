@@ -55,7 +55,7 @@ def _chord_error(p, s, a, b):
     return max(e, 0.0) / vv
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _optimal_vertices(p, k, span, min_gap, lower, pinned):
     """PV eq. 2 for exactly ``k`` vertices; ``lower[b]`` is the first a a chord to b may start
     at (a forced vertex in between may not be skipped); a chord between two ``pinned``
@@ -66,19 +66,23 @@ def _optimal_vertices(p, k, span, min_gap, lower, pinned):
     back = np.full((k, n), -1, np.int64)
     cost[0, 0] = 0.0
     gap2 = min_gap * min_gap
-    for j in range(1, k):
+    chord = np.empty(span)
+    # point by point, all vertex counts at once: E(a, b) of the chords into b does not depend
+    # on the count, so it is computed once (inf for one too short) rather than once a count
+    for b in range(1, n):
+        lo = max(lower[b], b - span, 0)
+        for a in range(lo, b):
+            dx, dy = p[b, 0] - p[a, 0], p[b, 1] - p[a, 1]
+            if dx * dx + dy * dy < gap2 and not (pinned[a] and pinned[b]):
+                chord[a - lo] = np.inf
+            else:
+                chord[a - lo] = _chord_error(p, s, a, b)
         # vertex j + 1 leaves room for the k - j - 1 after it, and follows the j before it
-        for b in range(j, n - (k - 1 - j)):
-            lo = max(lower[b], b - span, 0)
+        for j in range(max(1, b - n + k), min(k - 1, b) + 1):
             best, arg = np.inf, -1
             for a in range(lo, b):
-                prev = cost[j - 1, a]
-                if prev == np.inf:
-                    continue
-                dx, dy = p[b, 0] - p[a, 0], p[b, 1] - p[a, 1]
-                if dx * dx + dy * dy < gap2 and not (pinned[a] and pinned[b]):
-                    continue
-                c = prev + _chord_error(p, s, a, b)
+                # a chord not drawn, or from a point no path reaches, costs inf: never best
+                c = cost[j - 1, a] + chord[a - lo]
                 if c < best:
                     best, arg = c, a
             cost[j, b] = best
@@ -273,7 +277,9 @@ def _offenders(xy, gap, clear):
     d = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1))
     np.fill_diagonal(d, np.inf)
     out = {(int(i), int(j)) for i, j in zip(*np.nonzero(np.triu(d < gap)))}
-    for i in range(k - 1):
+    # the exact distances only for the chords some dot comes near (a bound with room for
+    # rounding picks them), so that the pairs stay those of the numpy arithmetic
+    for i in np.flatnonzero(_chords_near(xy, clear + 1e-6)):
         dist = _to_segment(xy, xy[i], xy[i + 1])
         dist[[i, i + 1]] = np.inf
         for j in np.flatnonzero(dist < clear):
@@ -324,6 +330,19 @@ def _crowds(px, py, xy, skip, a, b, gap, clear):
                  or _seg(xy[m, 0], xy[m, 1], px, py, xy[b, 0], xy[b, 1]) < clear):
             return True
     return False
+
+
+@numba.njit(cache=True, nogil=True)
+def _chords_near(xy, bound):
+    """Per chord xy[i]..xy[i+1], whether a dot other than its ends lies within ``bound``."""
+    out = np.zeros(max(len(xy) - 1, 0), np.bool_)
+    for i in range(len(xy) - 1):
+        for j in range(len(xy)):
+            if j != i and j != i + 1 and \
+                    _seg(xy[j, 0], xy[j, 1], xy[i, 0], xy[i, 1], xy[i + 1, 0], xy[i + 1, 1]) < bound:
+                out[i] = True
+                break
+    return out
 
 
 @numba.njit(cache=True)

@@ -200,41 +200,59 @@ def conflicts(flat, owner, allowed):
     nbr : ndarray of int
         Box j overlaps the boxes ``nbr[ptr[j]:ptr[j + 1]]``.
     """
-    ok_idx = np.flatnonzero(allowed)
-    order = ok_idx[np.argsort(flat[ok_idx, 0], kind="stable")]
-    return _overlaps(np.ascontiguousarray(flat, np.float64), np.asarray(owner, np.int64), order)
+    return _overlaps(np.ascontiguousarray(flat, np.float64), np.asarray(owner, np.int64),
+                     np.flatnonzero(allowed))
 
 
 @numba.njit(cache=True, nogil=True)
-def _overlaps(flat, owner, order):
-    """Sweep over the boxes ``order`` (sorted by left edge): each box meets only those that
-    start before it ends. Two passes, a count then the lists."""
-    n = len(flat)
-    count = np.zeros(n + 1, np.int64)
-    for fill in range(2):
-        if fill:
-            ptr = np.zeros(n + 1, np.int64)
-            for j in range(n):
-                ptr[j + 1] = ptr[j] + count[j]
-            nbr = np.empty(ptr[n], np.int64)
-            at = ptr[:n].copy()
-        for p in range(len(order)):
-            a = order[p]
-            for q in range(p + 1, len(order)):
-                b = order[q]
-                if flat[b, 0] >= flat[a, 2]:
-                    break
-                if owner[a] != owner[b] and flat[a, 0] < flat[b, 2] \
-                        and flat[a, 1] < flat[b, 3] and flat[b, 1] < flat[a, 3]:
-                    if fill:
-                        nbr[at[a]] = b
-                        nbr[at[b]] = a
-                        at[a] += 1
-                        at[b] += 1
-                    else:
-                        count[a] += 1
-                        count[b] += 1
-    return ptr, nbr
+def _overlaps(flat, owner, ok):
+    """The overlaps among the boxes ``ok`` (increasing). Their centres are binned on a grid of
+    cells as wide as the largest box, so a box meets only boxes of the 3 x 3 cells around it."""
+    n, m = len(flat), len(ok)
+    ptr = np.zeros(n + 1, np.int64)
+    if m == 0:
+        return ptr, np.zeros(0, np.int64)
+    cx = 0.5 * (flat[ok, 0] + flat[ok, 2])
+    cy = 0.5 * (flat[ok, 1] + flat[ok, 3])
+    size = max((flat[ok, 2] - flat[ok, 0]).max(), (flat[ok, 3] - flat[ok, 1]).max())
+    cell = size * 1.001 + 1e-9
+    lx, ly = cx.min(), cy.min()
+    nx = int((cx.max() - lx) / cell) + 1
+    ny = int((cy.max() - ly) / cell) + 1
+    gx, gy = np.empty(m, np.int64), np.empty(m, np.int64)
+    start = np.zeros(nx * ny + 1, np.int64)
+    for p in range(m):
+        gx[p], gy[p] = int((cx[p] - lx) / cell), int((cy[p] - ly) / cell)
+        start[gy[p] * nx + gx[p] + 1] += 1
+    for g in range(nx * ny):
+        start[g + 1] += start[g]
+    # the boxes in cell order, copied so that a cell's boxes lie side by side
+    box, own, idx = np.empty((m, 4)), np.empty(m, np.int64), np.empty(m, np.int64)
+    fill = start[:-1].copy()
+    for p in range(m):
+        g = gy[p] * nx + gx[p]
+        box[fill[g]] = flat[ok[p]]
+        own[fill[g]], idx[fill[g]] = owner[ok[p]], ok[p]
+        fill[g] += 1
+    nbr = np.empty(16 * m, np.int64)
+    used = 0
+    for p in range(m):
+        a = ok[p]
+        ax0, ay0, ax1, ay1 = flat[a, 0], flat[a, 1], flat[a, 2], flat[a, 3]
+        for yy in range(max(gy[p] - 1, 0), min(gy[p] + 2, ny)):
+            for xx in range(max(gx[p] - 1, 0), min(gx[p] + 2, nx)):
+                g = yy * nx + xx
+                for q in range(start[g], start[g + 1]):
+                    if own[q] != owner[a] and ax0 < box[q, 2] and box[q, 0] < ax1 \
+                            and ay0 < box[q, 3] and box[q, 1] < ay1:
+                        if used == len(nbr):
+                            nbr = np.concatenate((nbr, np.empty(len(nbr), np.int64)))
+                        nbr[used] = idx[q]
+                        used += 1
+        ptr[a + 1] = used
+    for j in range(n):           # rows of boxes not allowed stay empty
+        ptr[j + 1] = max(ptr[j + 1], ptr[j])
+    return ptr, nbr[:used]
 
 
 @dataclass
