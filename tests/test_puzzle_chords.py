@@ -134,3 +134,45 @@ def test_offenders_against_every_chord(seed):
             want.add((min(int(j), end), max(int(j), end)))
     got = chords._offenders(xy, gap, clear)
     assert got == sorted(want) and len(got) > 5
+
+
+def test_first_fit_and_spot_against_every_distance():
+    """The box tests only skip distances that cannot count: the same spots as measuring all."""
+    from dotpuzzle.puzzle import chords
+    rng = np.random.default_rng(7)
+    turn = np.cumsum(rng.normal(0, 0.12, 900))
+    q = np.cumsum(0.25 * np.column_stack([np.cos(turn), np.sin(turn)]), axis=0)
+    idx = np.arange(0, 900, 15)
+    xy = q[idx]
+    gap, clear = 1.2, 0.9
+    found = []
+    seg = chords._seg.py_func
+
+    def crowds(px, py, skip, a, b):
+        return any(m != skip and np.hypot(*(xy[m] - (px, py))) < gap for m in range(len(xy))) \
+            or any(m not in (skip, a, b) and (seg(*xy[m], *xy[a], px, py) < clear
+                                              or seg(*xy[m], px, py, *xy[b]) < clear)
+                   for m in range(len(xy)))
+
+    def near(px, py, s0, s1):
+        return any(m not in (s0, s1) and seg(px, py, *xy[m], *xy[m + 1]) < clear
+                   for m in range(len(xy) - 1))
+
+    at = rng.integers(1, 890, 300)
+    spots, after = q[at], np.searchsorted(idx, at) - 1     # a spot between its chord's ends
+    want = next((s for s in range(300) if not crowds(*spots[s], -1, after[s], after[s] + 1)
+                 and not near(*spots[s], after[s], -1)), -1)
+    assert chords._first_fit(spots, after, xy, gap, clear) == want
+    found.append(want)
+    for j in range(1, len(idx) - 1, 5):
+        if j % 2:                 # dot j too near the one before: it has to move
+            idx = idx.copy()
+            idx[j] = idx[j - 1] + 3
+            xy = q[idx]
+        lo, hi = idx[j - 1] + 1, idx[j + 1] - 1
+        order = sorted(range(lo, hi + 1), key=lambda c: (abs(c - idx[j]), c))
+        want = next((c for c in order if not crowds(*q[c], j, j - 1, j + 1)
+                     and not near(*q[c], j - 1, j)), idx[j])
+        assert chords._spot(q, idx, j, lo, hi, gap, clear) == want
+        found.append(want != idx[j])
+    assert found[0] >= 0 and any(found[1:]) and not all(found[1:])

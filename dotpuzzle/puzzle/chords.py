@@ -307,10 +307,21 @@ def _seg(px, py, ax, ay, bx, by):
 
 
 @numba.njit(cache=True)
+def _far(px, py, ax, ay, bx, by, clear):
+    """Whether (px, py) lies clearly (by more than rounding) further than ``clear`` from the
+    box round the segment (a, b), so from the segment: the exact distance need not be
+    measured."""
+    reach = clear + 1e-9
+    return px < min(ax, bx) - reach or px > max(ax, bx) + reach \
+        or py < min(ay, by) - reach or py > max(ay, by) + reach
+
+
+@numba.njit(cache=True)
 def _near_chords(px, py, xy, skip0, skip1, clear):
     """Whether (px, py) lies within ``clear`` of a chord xy[m]..xy[m+1], m not skip0/skip1."""
     for m in range(len(xy) - 1):
         if m != skip0 and m != skip1 and \
+                not _far(px, py, xy[m, 0], xy[m, 1], xy[m + 1, 0], xy[m + 1, 1], clear) and \
                 _seg(px, py, xy[m, 0], xy[m, 1], xy[m + 1, 0], xy[m + 1, 1]) < clear:
             return True
     return False
@@ -321,13 +332,17 @@ def _crowds(px, py, xy, skip, a, b, gap, clear):
     """Whether a dot at (px, py) with chords to xy[a] and xy[b] breaks a rule with the other
     dots: one of them closer than ``gap`` (``skip`` aside), or within ``clear`` of those
     chords (xy[skip], xy[a], xy[b] aside)."""
+    reach = gap + 1e-9
     for m in range(len(xy)):       # the cheap test first: most spots fail it
-        if m != skip and np.hypot(xy[m, 0] - px, xy[m, 1] - py) < gap:
+        if m != skip and abs(xy[m, 0] - px) < reach and abs(xy[m, 1] - py) < reach and \
+                np.hypot(xy[m, 0] - px, xy[m, 1] - py) < gap:
             return True
     for m in range(len(xy)):
         if m != skip and m != a and m != b and \
-                (_seg(xy[m, 0], xy[m, 1], xy[a, 0], xy[a, 1], px, py) < clear
-                 or _seg(xy[m, 0], xy[m, 1], px, py, xy[b, 0], xy[b, 1]) < clear):
+                ((not _far(xy[m, 0], xy[m, 1], xy[a, 0], xy[a, 1], px, py, clear)
+                  and _seg(xy[m, 0], xy[m, 1], xy[a, 0], xy[a, 1], px, py) < clear)
+                 or (not _far(xy[m, 0], xy[m, 1], px, py, xy[b, 0], xy[b, 1], clear)
+                     and _seg(xy[m, 0], xy[m, 1], px, py, xy[b, 0], xy[b, 1]) < clear)):
             return True
     return False
 
@@ -339,6 +354,8 @@ def _chords_near(xy, bound):
     for i in range(len(xy) - 1):
         for j in range(len(xy)):
             if j != i and j != i + 1 and \
+                    not _far(xy[j, 0], xy[j, 1], xy[i, 0], xy[i, 1], xy[i + 1, 0], xy[i + 1, 1],
+                             bound) and \
                     _seg(xy[j, 0], xy[j, 1], xy[i, 0], xy[i, 1], xy[i + 1, 0], xy[i + 1, 1]) < bound:
                 out[i] = True
                 break
