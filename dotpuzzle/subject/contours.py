@@ -110,8 +110,11 @@ def turn_cost(poly, tolerance_px) -> int:
 
 # The jumps between the contours chosen stay within this share of the line (a solver draws
 # them as shape): a contour is reached by one jump and left by another, estimated as the
-# distances from its two ends to the contours already chosen (twice its gap if closed)
-JUMP_SHARE = 0.08
+# distances from its two ends to the contours already chosen (twice its gap if closed).
+# The estimate falls short of the walk's own connections: at 8% the hard puzzles of the 16
+# study photos and the samples had 8 of 19 over 10% auxiliary, at 5% 4 of 19 (two of them
+# whole-photo fallbacks), easy and medium the same (docs/benchmarks.md section 12)
+JUMP_SHARE = 0.05
 
 
 def subject_contours(edges: Edges, mask, dots, tolerance_px, level=None, snap_px=3.0,
