@@ -234,29 +234,36 @@ def _by_rank(pieces, levels, budget, tolerance_px, drawn=(), jump_share=JUMP_SHA
     near = [np.asarray(d, float) for d in drawn]
     grouped = bool(near)         # the whole photo has no outline to keep contours near
     line, jumps = sum(length(d) for d in near), 0.0
+    tree = None                  # of the chosen contours' points, built again when they grow
     for i in np.argsort(-score, kind="stable"):
         cost = turn_cost(pieces[i], tolerance_px)
         if cost > budget:
             continue
         n = length(pieces[i])
-        gap, there = _gap(near, pieces[i]) if near else (0.0, 0.0)
-        if grouped and (gap > 0.5 * n or jumps + there > jump_share * (line + n)):
-            continue
+        if grouped:
+            if tree is None:
+                tree = cKDTree(np.vstack(near))
+            gap, there = _gap(tree, pieces[i])
+            if gap > 0.5 * n or jumps + there > jump_share * (line + n):
+                continue
+            jumps += there
+            tree = None
         chosen.append(pieces[i])
         chosen_levels.append(levels[i])
         near.append(np.asarray(pieces[i], float))
         budget -= cost
-        line, jumps = line + n, jumps + there
+        line += n
         if budget < 2:
             break
     return chosen, np.array(chosen_levels, int)
 
 
-def _gap(drawn, piece):
-    """The shortest distance from ``piece`` to the ``drawn`` contours, and the jumps to and
-    from it: its two ends' distances, or twice the shortest for a closed piece."""
+def _gap(tree, piece):
+    """The shortest distance from ``piece`` to the drawn contours (``tree``, a cKDTree of
+    their points), and the jumps to and from it: its two ends' distances, or twice the
+    shortest for a closed piece."""
     piece = np.asarray(piece, float)
-    d = cKDTree(np.vstack(drawn)).query(piece)[0]
+    d = tree.query(piece)[0]
     closed = len(piece) > 2 and np.array_equal(piece[0], piece[-1])
     return float(d.min()), float(2 * d.min() if closed else d[0] + d[-1])
 
