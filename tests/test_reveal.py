@@ -2,9 +2,11 @@
 turns, jumps, the solved key; on a synthetic photo whose answer is known."""
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 
 import dotpuzzle as dp
 from dotpuzzle.api import make, result_json
+from dotpuzzle.puzzle.layout import check_puzzle
 from dotpuzzle.puzzle.page import instructions, strokes
 
 W, H = 480, 360
@@ -113,13 +115,16 @@ def test_bad_subject_names_the_option(photo):
 
 def test_a_line_too_short_for_its_dots_gets_fewer_not_an_error(photo):
     # the disc and its eye carry a few hundred mm of line on the page: 1000 dots cannot lie
-    # 2 radii apart on it, so the puzzle takes as many as fit, and says how many it was asked
+    # the contract's 2 radii + 0.5 mm apart on it, so the puzzle takes as many as fit, and
+    # says how many it was asked
     _, pz = make(photo, dots=1000, work_size=0)
     assert pz.stats["dots_asked"] == 1000
-    room = np.hypot(*np.diff(pz.path_mm, axis=0).T).sum() / (2 * pz.dot_radius_mm)
+    spacing = 2 * pz.dot_radius_mm + 0.5
+    room = np.hypot(*np.diff(pz.path_mm, axis=0).T).sum() / spacing
     assert 0.6 * room <= pz.n_dots <= room + 1 < 1000
-    gaps = np.hypot(*np.diff(pz.dots, axis=0).T)
-    assert gaps.min() >= 2 * pz.dot_radius_mm - 1e-6
+    near = cKDTree(pz.dots).query(pz.dots, k=2)[0][:, 1]    # any two dots, not only neighbours
+    assert near.min() >= spacing - 1e-6
+    assert check_puzzle(pz)["ambiguous"] == 0
 
 
 def test_an_eye_too_small_for_the_dots_is_a_given_detail(photo, tmp_path):

@@ -234,6 +234,34 @@ def spread_dots(q, idx, gap, clear, tags=None, rounds=10):
     return idx, tags
 
 
+def drop_offenders(q, idx, gap, clear, tags=None):
+    """``idx`` without the dots that :func:`spread_dots` could not seat: while two dots still
+    break a rule (closer than ``gap``, or one within ``clear`` of a chord it is not on), one of
+    them goes: never a line's end, a jump's dot (``tags`` nonzero) only when the other is
+    one too. The contract's spacing and unambiguous order come before exactly K.
+
+    Returns
+    -------
+    idx, tags : ndarray of int
+    """
+    idx = np.array(idx, np.int64)
+    tags = np.zeros(len(idx), np.int64) if tags is None else np.array(tags, np.int64)
+    while len(idx) > 2:
+        last = len(idx) - 1
+        drop = set()
+        for pair in _offenders(q[idx], gap, clear):
+            if drop & set(pair):
+                continue
+            inner = sorted((j for j in pair if 0 < j < last), key=lambda j: (abs(tags[j]), -j))
+            if inner:
+                drop.add(inner[0])
+        if not drop:
+            break
+        keep = np.setdiff1d(np.arange(len(idx)), sorted(drop))
+        idx, tags = idx[keep], tags[keep]
+    return idx, tags
+
+
 def _moved(q, idx, tags, pair, gap, clear):
     """Move one dot of ``pair`` (the later first) to the nearest spot that keeps the rules."""
     last = len(idx) - 1

@@ -13,7 +13,7 @@ import numpy as np
 from reportlab.pdfbase.pdfmetrics import stringWidth
 
 from ..drawing.curves import flatten
-from .chords import chord_deviation, optimal_dots, spread_dots
+from .chords import chord_deviation, drop_offenders, optimal_dots, spread_dots
 from .dots import place_dots
 from ..errors import UsageError
 from ..drawing.fonts import BOLD, REGULAR, register_fonts
@@ -336,8 +336,9 @@ def _shape_dots(path, k, line: Line, to_page, g: _Geometry, lift: bool):
             _, at = optimal_dots(path, k, gap, forced=forced, bare=spans)
             break
         except ValueError:
-            if gap > 2 * g.radius:
-                gap = max(2 * g.radius, 0.8 * gap)      # a short line: dots closer together
+            if gap > 2 * g.radius + 0.5:
+                # a short line: dots closer together, never nearer than the contract's
+                gap = max(2 * g.radius + 0.5, 0.8 * gap)
             elif k > len(forced) + 2:
                 # still too short for k dots that do not touch: as many as it can carry
                 k = max(len(forced) + 2, min(int(0.9 * k), int(arclength(path)[-1] / gap)))
@@ -352,8 +353,9 @@ def _shape_dots(path, k, line: Line, to_page, g: _Geometry, lift: bool):
     tags = np.zeros(len(at), np.int64)
     tags[[where[round(float(s_path[a]), 6)] for a, _ in spans]] = -1
     tags[[where[round(float(s_path[b]), 6)] for _, b in spans]] = 1
-    idx, tags = spread_dots(q, idx, max(2 * g.radius + 0.5, min(gap, g.min_gap)), g.clear,
-                            tags)
+    spacing = max(2 * g.radius + 0.5, min(gap, g.min_gap))
+    idx, tags = spread_dots(q, idx, spacing, g.clear, tags)
+    idx, tags = drop_offenders(q, idx, 2 * g.radius + 0.5, g.clear, tags)
     jump = (tags > 0) if lift else np.zeros(len(idx), bool)
     return path, q, idx, jump
 
@@ -443,9 +445,36 @@ def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, 
             # numbers keep off the given details as off the line
             printed = np.vstack([q] + [resample(d, 0.25)[0] for d in details_mm])
             boxes, placed, fpt, bad = _fit_labels(q, idx, lay, g, template, seed, printed, fpt)
-        if bad <= 0.02 * len(idx) or len(idx) <= fewest:
+        unplaced = int((~placed).sum())
+        if unplaced == 0 and bad <= 0.02 * len(idx):
             return (*shaped, boxes, placed, fpt, bad)
+        if len(idx) <= fewest:
+            # no fewer dots to try: the dots whose numbers found no room go (a number is
+            # never printed over another)
+            idx, jump, boxes, placed, bad = _dropping_unplaced(
+                q, idx, shaped[3], boxes, placed, bad, lay, g, seed, printed, fpt)
+            return shaped[0], q, idx, jump, boxes, placed, fpt, bad
         k = max(fewest, min(int(0.9 * len(idx)), len(idx) - bad))
+
+
+def _dropping_unplaced(q, idx, jump, boxes, placed, bad, lay, g: _Geometry, seed, printed,
+                       fpt, rounds=6):
+    """The dots whose numbers found no room dropped (:func:`drop_dots`, the order kept
+    unambiguous) and the numbers placed again at ``fpt``, until every number has room."""
+    for _ in range(rounds):
+        inner = np.zeros(len(idx), bool)
+        inner[1:-1] = True
+        out = np.flatnonzero(~placed & inner)
+        if len(out) == 0:
+            break
+        kept = drop_dots(q, idx, out, g.clear)
+        jump = jump[np.isin(idx, kept)]
+        idx = kept
+        boxes, placed, on_line = place_labels(q[idx], _label_sizes(len(idx), fpt), g.radius,
+                                              lay.picture, printed, 0.25,
+                                              {0: g.marker, len(idx) - 1: g.marker}, seed)
+        bad = int((~placed).sum()) + int((on_line & placed).sum())
+    return idx, jump, boxes, placed, bad
 
 
 # Numbers whose boxes would cover more than this share of the picture area never all found
