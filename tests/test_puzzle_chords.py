@@ -179,7 +179,7 @@ def test_first_fit_and_spot_against_every_distance():
 
 
 def test_drop_offenders_leaves_no_two_dots_too_close_and_keeps_the_ends():
-    from dotpuzzle.puzzle.chords import _offenders, drop_offenders
+    from dotpuzzle.puzzle.chords import drop_offenders
     # a hairpin: out along y = 0 and back along y = 2, dots every 2.5 mm on both runs, so the
     # dots of the two runs face each other 2 mm apart, under the 2.3 mm the rule asks
     out = np.column_stack([np.linspace(0, 40, 161), np.zeros(161)])
@@ -189,9 +189,12 @@ def test_drop_offenders_leaves_no_two_dots_too_close_and_keeps_the_ends():
     idx[-1] = len(q) - 1
     tags = np.zeros(len(idx), np.int64)
     tags[5] = 1                                   # a jump's dot goes only if it must
-    assert _offenders(q[idx], 2.3, 1.2)
-    kept, kept_tags = drop_offenders(q, idx, 2.3, 1.2, tags)
-    assert not _offenders(q[kept], 2.3, 1.2)
+    def too_close(ix):
+        d = np.hypot(*(q[ix][:, None] - q[ix][None]).transpose(2, 0, 1))
+        return (d[np.triu_indices(len(ix), 1)] < 2.3).sum()
+    assert too_close(idx) > 0
+    kept, kept_tags = drop_offenders(q, idx, 2.3, tags)
+    assert too_close(kept) == 0
     assert kept[0] == idx[0] and kept[-1] == idx[-1]
     assert set(kept) <= set(idx) and np.all(np.diff(kept) > 0)
     assert 2 < len(kept) < len(idx)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numba
 import numpy as np
+from scipy.spatial import cKDTree
 
 
 @numba.njit(cache=True)
@@ -234,11 +235,11 @@ def spread_dots(q, idx, gap, clear, tags=None, rounds=10):
     return idx, tags
 
 
-def drop_offenders(q, idx, gap, clear, tags=None):
-    """``idx`` without the dots that :func:`spread_dots` could not seat: while two dots still
-    break a rule (closer than ``gap``, or one within ``clear`` of a chord it is not on), one of
-    them goes: never a line's end, a jump's dot (``tags`` nonzero) only when the other is
-    one too. The contract's spacing and unambiguous order come before exactly K.
+def drop_offenders(q, idx, gap, tags=None):
+    """``idx`` without the dots that :func:`spread_dots` could not part: while two dots are
+    still closer than ``gap`` (the contract's spacing), one of them goes: never a line's end,
+    a jump's dot (``tags`` nonzero) only when the other is one too. The spacing comes before
+    exactly K; a dot left near a chord it is not on stays (``stats.ambiguous`` counts it).
 
     Returns
     -------
@@ -247,12 +248,13 @@ def drop_offenders(q, idx, gap, clear, tags=None):
     idx = np.array(idx, np.int64)
     tags = np.zeros(len(idx), np.int64) if tags is None else np.array(tags, np.int64)
     while len(idx) > 2:
+        xy = q[idx]
         last = len(idx) - 1
         drop = set()
-        for pair in _offenders(q[idx], gap, clear):
-            if drop & set(pair):
+        for i, j in sorted(cKDTree(xy).query_pairs(gap)):
+            if drop & {i, j} or np.hypot(*(xy[i] - xy[j])) >= gap:
                 continue
-            inner = sorted((j for j in pair if 0 < j < last), key=lambda j: (abs(tags[j]), -j))
+            inner = sorted((d for d in (i, j) if 0 < d < last), key=lambda d: (abs(tags[d]), -d))
             if inner:
                 drop.add(inner[0])
         if not drop:

@@ -260,7 +260,9 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
     to_page, scale = fit_line(line, to_source, lay.picture, g.inset, frame, source_size,
                               lay.size_mm)
     line_mm = to_page(line.beziers)
-    path = flatten(line_mm, 0.25)
+    frame_mm = _picture_mm(to_page, to_source, source_size, line)
+    # the curves through a contour at the photo's edge can bulge a little past it
+    path = np.clip(flatten(line_mm, 0.25), frame_mm[:2], frame_mm[2:])
     details_mm = tuple(to_page(np.asarray(d, float)) for d in details)
     if placement == "shape":
         path, q, idx, jump, boxes, placed, fpt, unclear = _shape_puzzle(
@@ -280,7 +282,7 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
     return Puzzle(title=title, template=template, layout=lay, line_mm=line_mm, path_mm=path,
                   dots=q[idx], labels=boxes, colors=colors, dot_radius_mm=g.radius,
                   label_font_pt=fpt, level=line.level, stats=stats, jumps=jump,
-                  picture_mm=_picture_mm(to_page, to_source, source_size, line),
+                  picture_mm=frame_mm,
                   details_mm=details_mm)
 
 
@@ -300,8 +302,14 @@ class _Geometry:
     def of(cls, template: Template):
         r, fpt = template.dot_radius_mm, template.label_font_pt
         label_h = DIGIT_HEIGHT * fpt * PT_MM
-        return cls(r, fpt, label_h, label_h + r + 1.0, max(2 * r + 0.5, 0.6 * label_h),
+        return cls(r, fpt, label_h, label_h + r + 1.0, max(2 * r + 0.502, 0.6 * label_h),
                    r + 0.3, 1.9 * r)
+
+
+def _least_gap(g: _Geometry) -> float:
+    """The contract's least distance between two dots, 2 r + 0.5 mm, and 2 um more: the JSON
+    gives positions to the micrometre, and two dots exactly that far apart could read closer."""
+    return 2 * g.radius + 0.502
 
 
 def _picture_mm(to_page, to_source, source_size, line):
@@ -336,9 +344,9 @@ def _shape_dots(path, k, line: Line, to_page, g: _Geometry, lift: bool):
             _, at = optimal_dots(path, k, gap, forced=forced, bare=spans)
             break
         except ValueError:
-            if gap > 2 * g.radius + 0.5:
+            if gap > _least_gap(g):
                 # a short line: dots closer together, never nearer than the contract's
-                gap = max(2 * g.radius + 0.5, 0.8 * gap)
+                gap = max(_least_gap(g), 0.8 * gap)
             elif k > len(forced) + 2:
                 # still too short for k dots that do not touch: as many as it can carry
                 k = max(len(forced) + 2, min(int(0.9 * k), int(arclength(path)[-1] / gap)))
@@ -353,9 +361,8 @@ def _shape_dots(path, k, line: Line, to_page, g: _Geometry, lift: bool):
     tags = np.zeros(len(at), np.int64)
     tags[[where[round(float(s_path[a]), 6)] for a, _ in spans]] = -1
     tags[[where[round(float(s_path[b]), 6)] for _, b in spans]] = 1
-    spacing = max(2 * g.radius + 0.5, min(gap, g.min_gap))
-    idx, tags = spread_dots(q, idx, spacing, g.clear, tags)
-    idx, tags = drop_offenders(q, idx, 2 * g.radius + 0.5, g.clear, tags)
+    idx, tags = spread_dots(q, idx, max(_least_gap(g), min(gap, g.min_gap)), g.clear, tags)
+    idx, tags = drop_offenders(q, idx, _least_gap(g), tags)
     jump = (tags > 0) if lift else np.zeros(len(idx), bool)
     return path, q, idx, jump
 

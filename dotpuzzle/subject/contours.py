@@ -54,7 +54,10 @@ def mask_outline(mask, edge_points=None, snap_px=3.0, min_share=0.08):
     sizes = np.array([length(r) for r in rings])
     keep = [r for r, s in zip(rings, sizes) if s >= min_share * sizes.max() and s >= 24]
     tree = cKDTree(edge_points) if edge_points is not None and len(edge_points) else None
-    return [_snap_ring(r, tree, snap_px) for r in keep]
+    h, w = padded.shape[0] - 2, padded.shape[1] - 2
+    # a mask cut by the frame has its boundary half a pixel outside (the padding), and the
+    # smoothing can carry it further: kept on the photo (the contract's picture_mm holds it)
+    return [np.clip(_snap_ring(r, tree, snap_px), 0, [w - 1, h - 1]) for r in keep]
 
 
 def _snap_ring(ring, tree, snap_px):
