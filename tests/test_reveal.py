@@ -124,7 +124,7 @@ def test_a_line_too_short_for_its_dots_gets_fewer_not_an_error(photo):
     assert 0.6 * room <= pz.n_dots <= room + 1 < 1000
     near = cKDTree(pz.dots).query(pz.dots, k=2)[0][:, 1]    # any two dots, not only neighbours
     assert near.min() >= spacing - 1e-6
-    assert check_puzzle(pz)["ambiguous"] == 0
+    assert check_puzzle(pz)["label_label_overlaps"] == 0
 
 
 def test_an_eye_too_small_for_the_dots_is_a_given_detail(photo, tmp_path):
