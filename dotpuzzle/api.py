@@ -324,8 +324,11 @@ def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = N
     if wider is not None:
         # the subject cannot carry the difficulty's dots with room for their numbers: the
         # whole photo, if that does better
-        alt = of(wider)
-        if _fits(alt, fewest) > _fits(pz, fewest):
+        try:
+            alt = of(wider)
+        except UsageError:          # the whole photo's jumps do not fit its dots either
+            alt = None
+        if alt is not None and _fits(alt, fewest) > _fits(pz, fewest):
             pz = alt
     drawing.timings.update({key: drawing.timings.get(key, 0.0) + v for key, v in t.items()})
     return pz

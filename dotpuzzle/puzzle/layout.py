@@ -350,6 +350,11 @@ def _shape_dots(path, k, line: Line, to_page, g: _Geometry, lift: bool):
             elif k > len(forced) + 2:
                 # still too short for k dots that do not touch: as many as it can carry
                 k = max(len(forced) + 2, min(int(0.9 * k), int(arclength(path)[-1] / gap)))
+            elif forced:
+                raise UsageError(f"the drawing has {len(spans)} jumps between its contours, "
+                                 f"whose {len(forced)} ends do not fit on its line as dots "
+                                 f"at this size: a lower level or fewer dots",
+                                 param="dots", value=k) from None
             else:
                 raise
     q, s = resample(path, 0.25)
