@@ -340,10 +340,20 @@ def _fits(pz, fewest):
     return (clear and pz.n_dots >= fewest, clear, pz.n_dots)
 
 
+#: An ``auto`` subject whose puzzle carries at least this share of the difficulty's least
+#: dots, its numbers clear, is kept: a subject drawn with fewer dots reads better than the
+#: whole photo's contours with all of them (at hard and expert the whole photo took over 15 of
+#: the 38 study puzzles, at 25-44% auxiliary, once numbers without room dropped their dots)
+OUTGROWN = 0.5
+
+
 def _outgrown(subject, pz, fewest, shape):
-    """The whole photo as an ``auto`` subject's fallback, when its puzzle has fewer dots than
-    ``fewest`` or numbers without room; else None."""
-    if subject is None or subject.mode != "auto" or subject.fallback or _fits(pz, fewest)[0]:
+    """The whole photo as an ``auto`` subject's fallback, when its puzzle has numbers without
+    room or fewer than ``OUTGROWN`` of the ``fewest`` dots; else None."""
+    if subject is None or subject.mode != "auto" or subject.fallback:
+        return None
+    fits, clear, n = _fits(pz, fewest)
+    if fits or (clear and n >= OUTGROWN * fewest):
         return None
     why = (f"no clear subject for {pz.stats['dots_asked']} dots: its contours carry "
            f"{pz.n_dots}" + ("" if _fits(pz, fewest)[1] else " and their numbers find no room"))

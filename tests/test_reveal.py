@@ -183,5 +183,9 @@ def test_an_auto_subject_too_small_for_its_dots_falls_back_only_when_that_does_b
     assert wider.fallback and wider.mask.shape == (10, 20) and wider.mask.all()
     assert "450 dots" in wider.reason and "201" in wider.reason
     assert _outgrown(auto, ok, 300, (10, 20)) is None               # it fits: kept
+    fewer = NS(n_dots=201, stats={"labels_unclear": 0, "dots_asked": 450})
+    assert _outgrown(auto, fewer, 300, (10, 20)) is None            # fewer, clear: kept
+    tiny = NS(n_dots=140, stats={"labels_unclear": 0, "dots_asked": 450})
+    assert "140" in _outgrown(auto, tiny, 300, (10, 20)).reason     # under half: the photo
     rect = Subject(np.ones((4, 4), bool), (0, 0, 4, 4), 1.0, False, "", "rect")
     assert _outgrown(rect, few, 300, (10, 20)) is None              # the user's choice: kept
