@@ -189,3 +189,17 @@ def test_an_auto_subject_too_small_for_its_dots_falls_back_only_when_that_does_b
     assert "140" in _outgrown(auto, tiny, 300, (10, 20)).reason     # under half: the photo
     rect = Subject(np.ones((4, 4), bool), (0, 0, 4, 4), 1.0, False, "", "rect")
     assert _outgrown(rect, few, 300, (10, 20)) is None              # the user's choice: kept
+
+
+def test_more_jumps_than_dots_can_end_is_a_usage_error_and_no_fallback_breaks_on_it():
+    # the whole of chelsea's photo at level 3 has some 160 jumps between its contours: their
+    # ends do not all fit as dots 1.4 mm apart on the adult page at expert
+    from conftest import SAMPLES
+    from dotpuzzle.errors import UsageError
+    with pytest.raises(UsageError) as e:
+        make(SAMPLES / "chelsea.jpg", difficulty="expert", template="adult", subject="all")
+    assert e.value.param == "dots" and "jumps" in str(e.value)
+    # auto's subject is small for expert; the whole photo tried in its place cannot be laid
+    # out, so the subject's puzzle stays (this was an internal error)
+    _, pz = make(SAMPLES / "chelsea.jpg", difficulty="expert", template="adult")
+    assert not pz.subject["fallback"] and pz.n_dots >= 150

@@ -352,9 +352,9 @@ def _shape_dots(path, k, line: Line, to_page, g: _Geometry, lift: bool):
                 k = max(len(forced) + 2, min(int(0.9 * k), int(arclength(path)[-1] / gap)))
             elif forced:
                 raise UsageError(f"the drawing has {len(spans)} jumps between its contours, "
-                                 f"whose {len(forced)} ends do not fit on its line as dots "
-                                 f"at this size: a lower level or fewer dots",
-                                 param="dots", value=k) from None
+                                 f"and their {len(forced)} ends do not fit on its line as "
+                                 f"dots {gap:.2f} mm apart: choose a lower level or a "
+                                 f"subject", param="dots") from None
             else:
                 raise
     q, s = resample(path, 0.25)
