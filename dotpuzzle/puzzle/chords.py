@@ -238,8 +238,10 @@ def spread_dots(q, idx, gap, clear, tags=None, rounds=10):
 def drop_offenders(q, idx, gap, tags=None):
     """``idx`` without the dots that :func:`spread_dots` could not part: while two dots are
     still closer than ``gap`` (the contract's spacing), one of them goes: never a line's end,
-    a jump's dot (``tags`` nonzero) only when the other is one too. The spacing comes before
-    exactly K; a dot left near a chord it is not on stays (``stats.ambiguous`` counts it).
+    a jump's dot (``tags`` nonzero) only when the other cannot go; its tag then passes to its
+    neighbour away from the jump (a jump's end moves along its contour). The spacing comes
+    before exactly K; a dot left near a chord it is not on stays (``stats.ambiguous`` counts
+    it).
 
     Returns
     -------
@@ -259,6 +261,10 @@ def drop_offenders(q, idx, gap, tags=None):
                 drop.add(inner[0])
         if not drop:
             break
+        for d in sorted(drop):
+            n = d + int(tags[d])              # +1: the dot after a landing, -1: before a take-off
+            if tags[d] and 0 < n < last and n not in drop and not tags[n]:
+                tags[n] = tags[d]
         keep = np.setdiff1d(np.arange(len(idx)), sorted(drop))
         idx, tags = idx[keep], tags[keep]
     return idx, tags

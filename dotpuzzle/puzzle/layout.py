@@ -449,6 +449,7 @@ def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, 
     do not fit even at the smallest type, fewer dots (as many fewer as numbers failed, down to
     ``fewest``) and the numbers placed again, starting at that smallest size."""
     fpt = template.label_font_pt
+    before = math.inf                # dots of the previous round: a round must take fewer
     while True:
         with t("dots"):
             shaped = _shape_dots(path, k, line, to_page, g, lift)
@@ -460,12 +461,13 @@ def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, 
         unplaced = int((~placed).sum())
         if unplaced == 0 and bad <= 0.02 * len(idx):
             return (*shaped, boxes, placed, fpt, bad)
-        if len(idx) <= fewest:
-            # no fewer dots to try: the dots whose numbers found no room go (a number is
-            # never printed over another)
+        if len(idx) <= fewest or len(idx) >= before:
+            # no fewer dots to try (the floor, or the jumps' own dots): the dots whose
+            # numbers found no room go (a number is never printed over another)
             idx, jump, boxes, placed, bad = _dropping_unplaced(
                 q, idx, shaped[3], boxes, placed, bad, lay, g, seed, printed, fpt)
             return shaped[0], q, idx, jump, boxes, placed, fpt, bad
+        before = len(idx)
         k = max(fewest, min(int(0.9 * len(idx)), len(idx) - bad))
 
 
@@ -476,6 +478,9 @@ def _dropping_unplaced(q, idx, jump, boxes, placed, bad, lay, g: _Geometry, seed
     for _ in range(rounds):
         inner = np.zeros(len(idx), bool)
         inner[1:-1] = True
+        # a marked jump's two dots stay (the dot it reaches and the one before it), so the
+        # pencil is still lifted over the jump and only there
+        inner &= ~jump & ~np.append(jump[1:], False)
         out = np.flatnonzero(~placed & inner)
         if len(out) == 0:
             break
