@@ -110,8 +110,9 @@ def test_allowed_and_conflicts_match_brute_force(seed):
     assert sum(map(len, ref)) > 0
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_search_kernels_make_the_same_moves(seed):
+def _greedy(seed):
+    """A greedy start on the random case of ``seed``: (choice, conflicts as lists, n_ok,
+    the annealing's steps, cost)."""
     *_, flat, owner, allowed, cost = _setup(seed)
     k, C = cost.shape
     ptr, nbr = L.conflicts(flat, owner, allowed)
@@ -120,6 +121,13 @@ def test_search_kernels_make_the_same_moves(seed):
     steps = 15 * int((n_ok > 1).sum()) + 1000
     ch = L.Choice(cost, ptr, nbr, np.full(k, -1), np.zeros(k * C, np.int64))
     L.greedy_start(ch, n_ok)
+    return ch, conf, n_ok, steps, cost
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_search_kernels_make_the_same_moves(seed):
+    ch, conf, n_ok, steps, cost = _greedy(seed)
+    k, C = cost.shape
     rng = np.random.default_rng(seed)
     movable = np.flatnonzero(n_ok > 1)
     L.anneal(ch, movable, rng, steps)
@@ -134,14 +142,7 @@ def test_search_kernels_make_the_same_moves(seed):
 
 def test_search_kernels_detect_a_different_move():
     """The comparison above can fail: one step fewer changes the state."""
-    *_, flat, owner, allowed, cost = _setup(0)
-    k, C = cost.shape
-    ptr, nbr = L.conflicts(flat, owner, allowed)
-    conf = [nbr[ptr[j]:ptr[j + 1]] for j in range(len(flat))]
-    n_ok = np.isfinite(cost).sum(axis=1)
-    steps = 15 * int((n_ok > 1).sum()) + 1000
-    ch = L.Choice(cost, ptr, nbr, np.full(k, -1), np.zeros(k * C, np.int64))
-    L.greedy_start(ch, n_ok)
+    ch, conf, n_ok, steps, cost = _greedy(0)
     rng = np.random.default_rng(0)
     L.anneal(ch, np.flatnonzero(n_ok > 1), rng, steps - 1)
     *_, state = _ref_search(cost, conf, n_ok, 0, steps)
