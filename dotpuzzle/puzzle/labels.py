@@ -107,26 +107,35 @@ def _nearest_hits(flat, xy, radii, reach):
 
 
 @numba.njit(cache=True, nogil=True)
+def _bins(x, y, cell):
+    """Points binned on a grid of square cells ``cell`` wide from their least x and y: the
+    grid's origin and size, each cell's range ``start[g]:start[g + 1]`` of ``members`` (the
+    points in cell order, stable), and each point's cell."""
+    lx, ly = x.min(), y.min()
+    nx = int((x.max() - lx) / cell) + 1
+    ny = int((y.max() - ly) / cell) + 1
+    of = np.empty(len(x), np.int64)
+    start = np.zeros(nx * ny + 1, np.int64)
+    for m in range(len(x)):
+        of[m] = int((y[m] - ly) / cell) * nx + int((x[m] - lx) / cell)
+        start[of[m] + 1] += 1
+    for g in range(nx * ny):
+        start[g + 1] += start[g]
+    members, fill = np.empty(len(x), np.int64), start[:-1].copy()
+    for m in range(len(x)):
+        members[fill[of[m]]] = m
+        fill[of[m]] += 1
+    return lx, ly, nx, ny, start, members, of
+
+
+@numba.njit(cache=True, nogil=True)
 def _dot_hits(flat, xy, radii, reach):
     """Whether each box meets a dot's disc, and how many dots lie within ``reach`` of its
     centre (a little more: a bound). The dots are binned on a grid of cells ``reach`` wide,
     so each box looks at the 3 x 3 cells around its centre."""
-    n, k = len(flat), len(xy)
+    n = len(flat)
     cell = reach * 1.001 + 1e-9
-    lx, ly = xy[:, 0].min(), xy[:, 1].min()
-    nx = int((xy[:, 0].max() - lx) / cell) + 1
-    ny = int((xy[:, 1].max() - ly) / cell) + 1
-    start = np.zeros(nx * ny + 1, np.int64)
-    of = np.empty(k, np.int64)
-    for m in range(k):
-        of[m] = int((xy[m, 1] - ly) / cell) * nx + int((xy[m, 0] - lx) / cell)
-        start[of[m] + 1] += 1
-    for g in range(nx * ny):
-        start[g + 1] += start[g]
-    members, fill = np.empty(k, np.int64), start[:-1].copy()
-    for m in range(k):
-        members[fill[of[m]]] = m
-        fill[of[m]] += 1
+    lx, ly, nx, ny, start, members, _ = _bins(xy[:, 0], xy[:, 1], cell)
     hits, near = np.zeros(n, np.bool_), np.zeros(n, np.int64)
     bound = (reach * (1 + 1e-9)) ** 2
     for b in range(n):
@@ -216,24 +225,11 @@ def _overlaps(flat, owner, ok):
     cy = 0.5 * (flat[ok, 1] + flat[ok, 3])
     size = max((flat[ok, 2] - flat[ok, 0]).max(), (flat[ok, 3] - flat[ok, 1]).max())
     cell = size * 1.001 + 1e-9
-    lx, ly = cx.min(), cy.min()
-    nx = int((cx.max() - lx) / cell) + 1
-    ny = int((cy.max() - ly) / cell) + 1
-    gx, gy = np.empty(m, np.int64), np.empty(m, np.int64)
-    start = np.zeros(nx * ny + 1, np.int64)
-    for p in range(m):
-        gx[p], gy[p] = int((cx[p] - lx) / cell), int((cy[p] - ly) / cell)
-        start[gy[p] * nx + gx[p] + 1] += 1
-    for g in range(nx * ny):
-        start[g + 1] += start[g]
+    _, _, nx, ny, start, members, of = _bins(cx, cy, cell)
+    gx, gy = of % nx, of // nx
     # the boxes in cell order, copied so that a cell's boxes lie side by side
-    box, own, idx = np.empty((m, 4)), np.empty(m, np.int64), np.empty(m, np.int64)
-    fill = start[:-1].copy()
-    for p in range(m):
-        g = gy[p] * nx + gx[p]
-        box[fill[g]] = flat[ok[p]]
-        own[fill[g]], idx[fill[g]] = owner[ok[p]], ok[p]
-        fill[g] += 1
+    idx = ok[members]
+    box, own = flat[idx], owner[idx]
     nbr = np.empty(16 * m, np.int64)
     used = 0
     for p in range(m):
@@ -277,22 +273,6 @@ class Choice:
     nbr: np.ndarray
     choice: np.ndarray
     overlap: np.ndarray
-
-    @property
-    def n_candidates(self):
-        return self.cost.shape[1]
-
-    def choose(self, i, c):
-        """Give dot i candidate c (-1: none), keeping ``overlap`` up to date."""
-        _choose(self.ptr, self.nbr, self.choice, self.overlap, self.n_candidates, i, c)
-
-    def energies(self, i):
-        """Cost plus overlap penalty of each of dot i's candidates, against the others."""
-        C = self.n_candidates
-        return self.cost[i] + OVERLAP_PENALTY * self.overlap[i * C:(i + 1) * C]
-
-    def energy(self, i, c):
-        return _energy(self.cost, self.overlap, i, c)
 
 
 # The search makes some 10^5 single-label moves per placement, and a placement runs several
