@@ -302,14 +302,18 @@ class _Geometry:
     def of(cls, template: Template):
         r, fpt = template.dot_radius_mm, template.label_font_pt
         label_h = DIGIT_HEIGHT * fpt * PT_MM
-        return cls(r, fpt, label_h, label_h + r + 1.0, max(2 * r + 0.502, 0.6 * label_h),
+        return cls(r, fpt, label_h, label_h + r + 1.0, max(2 * r + DOT_GAP_MM, 0.6 * label_h),
                    r + 0.3, 1.9 * r)
 
 
+#: Between two dots' discs at the least: the contract's 0.5 mm and 2 um more, since the JSON
+#: gives positions to the micrometre and two dots exactly that far apart could read closer
+DOT_GAP_MM = 0.502
+
+
 def _least_gap(g: _Geometry) -> float:
-    """The contract's least distance between two dots, 2 r + 0.5 mm, and 2 um more: the JSON
-    gives positions to the micrometre, and two dots exactly that far apart could read closer."""
-    return 2 * g.radius + 0.502
+    """The least distance between two dots' centres, 2 r + :data:`DOT_GAP_MM`."""
+    return 2 * g.radius + DOT_GAP_MM
 
 
 def _picture_mm(to_page, to_source, source_size, line):
@@ -487,11 +491,18 @@ def _dropping_unplaced(q, idx, jump, boxes, placed, bad, lay, g: _Geometry, seed
         kept = drop_dots(q, idx, out, g.clear)
         jump = jump[np.isin(idx, kept)]
         idx = kept
-        boxes, placed, on_line = place_labels(q[idx], _label_sizes(len(idx), fpt), g.radius,
-                                              lay.picture, printed, 0.25,
-                                              {0: g.marker, len(idx) - 1: g.marker}, seed)
+        boxes, placed, on_line = _numbers(q, idx, _label_sizes(len(idx), fpt), lay, g,
+                                          printed, seed)
         bad = int((~placed).sum()) + int((on_line & placed).sum())
     return idx, jump, boxes, placed, bad
+
+
+def _numbers(q, idx, sizes, lay, g: _Geometry, printed, seed):
+    """:func:`.labels.place_labels` for the dots ``q[idx]``: their numbers' boxes, which
+    were placed, which lie on the ``printed`` lines; the two ends keep clear of their
+    markers."""
+    return place_labels(q[idx], sizes, g.radius, lay.picture, printed, 0.25,
+                        {0: g.marker, len(idx) - 1: g.marker}, seed)
 
 
 # Numbers whose boxes would cover more than this share of the picture area never all found
@@ -516,8 +527,7 @@ def _fit_labels(q, idx, lay, g: _Geometry, template: Template, seed, printed=Non
         if fpt > MIN_LABEL_PT and (sizes[:, 0] * sizes[:, 1]).sum() > room:
             fpt = max(MIN_LABEL_PT, round(fpt * 0.85, 2))
             continue
-        boxes, placed, on_line = place_labels(q[idx], sizes, g.radius, lay.picture, printed,
-                                              0.25, {0: g.marker, len(idx) - 1: g.marker}, seed)
+        boxes, placed, on_line = _numbers(q, idx, sizes, lay, g, printed, seed)
         bad = int((~placed).sum()) + int((on_line & placed).sum())
         if best is None or bad < best[0]:
             best = (bad, boxes, placed, fpt)
@@ -533,9 +543,8 @@ def _labels_dropping(q, idx, lay, g: _Geometry, seed):
     placed again."""
     floor = max(10, int(math.ceil((1 - DROP_SHARE) * len(idx))))
     for _round in range(6):
-        markers = {0: g.marker, len(idx) - 1: g.marker}
-        boxes, placed, on_line = place_labels(q[idx], _label_sizes(len(idx), g.label_pt),
-                                              g.radius, lay.picture, q, 0.25, markers, seed)
+        boxes, placed, on_line = _numbers(q, idx, _label_sizes(len(idx), g.label_pt), lay, g,
+                                          q, seed)
         inner = np.zeros(len(idx), bool)
         inner[1:-1] = True
         bad = np.flatnonzero(~placed & inner)
