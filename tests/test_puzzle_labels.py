@@ -136,8 +136,8 @@ def test_search_kernels_make_the_same_moves(seed):
     assert np.array_equal(ch.choice, choice)
     assert np.array_equal(ch.overlap, overlap)
     assert rng.bit_generator.state == state          # the same random numbers, no more
-    # and a search that ends with overlaps left, so that the penalty is exercised
-    assert (ch.overlap[np.arange(k) * C + ch.choice] > 0).any() or steps > 0
+    # seeds 1 and 2 end with overlaps left, so that the penalty is exercised
+    assert seed == 0 or (ch.overlap[np.arange(k) * C + ch.choice] > 0).any()
 
 
 def test_search_kernels_detect_a_different_move():
