@@ -127,6 +127,23 @@ def test_a_line_too_short_for_its_dots_gets_fewer_not_an_error(photo):
     assert check_puzzle(pz)["label_label_overlaps"] == 0
 
 
+def test_dots_shrink_where_the_line_is_short_for_them_and_only_there(photo):
+    # the classroom template's 0.9 mm dots: 2.3 mm apart, a few hundred mm of disc and eye
+    # carry far fewer than 400 of them; smaller dots (never under the adult template's 0.45)
+    # let more of the asked dots lie on the line, at the contract's spacing for their size
+    from dotpuzzle.puzzle.layout import MIN_DOT_RADIUS_MM
+    _, few = make(photo, dots=40, work_size=0)
+    _, many = make(photo, dots=400, work_size=0)
+    big = few.template.dot_radius_mm
+    assert few.dot_radius_mm == big == 0.9
+    assert MIN_DOT_RADIUS_MM <= many.dot_radius_mm < big
+    length = np.hypot(*np.diff(many.path_mm, axis=0).T).sum()
+    assert many.n_dots > length / (2 * big + 0.5)          # more than 0.9 mm dots could take
+    spacing = 2 * many.dot_radius_mm + 0.5
+    assert np.hypot(*np.diff(many.dots, axis=0).T).min() >= spacing - 1e-6
+    assert check_puzzle(many)["label_label_overlaps"] == 0
+
+
 def test_an_eye_too_small_for_the_dots_is_a_given_detail(photo, tmp_path):
     from dataclasses import replace as _replace
     from dotpuzzle.puzzle.page import svg_text

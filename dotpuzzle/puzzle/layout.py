@@ -7,7 +7,7 @@ dropped and the numbers placed again. Everything is in page millimetres from the
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from reportlab.pdfbase.pdfmetrics import stringWidth
@@ -27,7 +27,11 @@ PT_MM = 25.4 / 72.0
 DIGIT_HEIGHT = 0.73      # height of Vera's digits, in ems
 MAX_DOTS = 2000
 DROP_SHARE = 0.3         # at most this share of the dots go to keep numbers off the line
+DROP_FEW = 0.03          # at the least dots, up to this share whose numbers find no room go
 MIN_LABEL_PT = 7.0       # the smallest number a template may print (docs/templates.md)
+MIN_DOT_RADIUS_MM = 0.45  # the smallest dot drawn where a line is short for its dots (adult's)
+#: The line a dot needs, in least gaps: the best chords leave the arc between dots uneven
+DOT_ROOM = 1.2
 
 
 @dataclass(frozen=True)
@@ -265,6 +269,7 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
     path = np.clip(flatten(line_mm, 0.25), frame_mm[:2], frame_mm[2:])
     details_mm = tuple(to_page(np.asarray(d, float)) for d in details)
     if placement == "shape":
+        g = _room_for(g, arclength(path)[-1], k)
         path, q, idx, jump, boxes, placed, fpt, unclear = _shape_puzzle(
             path, k, k if fewest is None else min(int(fewest), k), line, to_page, g, lay,
             template, seed, jumps == "lift", details_mm, t)
@@ -309,6 +314,20 @@ class _Geometry:
 #: Between two dots' discs at the least: the contract's 0.5 mm and 2 um more, since the JSON
 #: gives positions to the micrometre and two dots exactly that far apart could read closer
 DOT_GAP_MM = 0.502
+
+
+def _room_for(g: _Geometry, length_mm: float, k: int) -> _Geometry:
+    """``g`` with dots small enough that a line of ``length_mm`` carries ``k`` of them
+    (:data:`DOT_ROOM` least gaps each), as printed puzzles of many dots have them: never
+    larger than the template's, never under :data:`MIN_DOT_RADIUS_MM`."""
+    fit = (length_mm / (DOT_ROOM * max(int(k), 1)) - DOT_GAP_MM) / 2
+    r = round(max(MIN_DOT_RADIUS_MM, min(g.radius, fit)), 2)
+    if r >= g.radius:
+        return g
+    # as many dots as that want the smallest type too: the numbers' spacing rule follows it
+    small_h = DIGIT_HEIGHT * MIN_LABEL_PT * PT_MM
+    return replace(g, radius=r, min_gap=max(2 * r + DOT_GAP_MM, 0.6 * small_h),
+                   clear=r + 0.3, marker=1.9 * r)
 
 
 def _least_gap(g: _Geometry) -> float:
@@ -465,14 +484,17 @@ def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, 
         unplaced = int((~placed).sum())
         if unplaced == 0 and bad <= 0.02 * len(idx):
             return (*shaped, boxes, placed, fpt, bad)
-        if len(idx) <= fewest or len(idx) >= before:
+        floor = len(idx) <= fewest
+        if len(idx) >= before or floor and unplaced <= DROP_FEW * len(idx):
             # no fewer dots to try (the floor, or the jumps' own dots): the dots whose
             # numbers found no room go (a number is never printed over another)
             idx, jump, boxes, placed, bad = _dropping_unplaced(
                 q, idx, shaped[3], boxes, placed, bad, lay, g, seed, printed, fpt)
             return shaped[0], q, idx, jump, boxes, placed, fpt, bad
         before = len(idx)
-        k = max(fewest, min(int(0.9 * len(idx)), len(idx) - bad))
+        # under the floor already (a line too short for it), fewer dots placed anew: dropping
+        # many would leave chords that cut across the shape
+        k = len(idx) - bad if floor else max(fewest, min(int(0.9 * len(idx)), len(idx) - bad))
 
 
 def _dropping_unplaced(q, idx, jump, boxes, placed, bad, lay, g: _Geometry, seed, printed,
