@@ -27,7 +27,8 @@ PT_MM = 25.4 / 72.0
 DIGIT_HEIGHT = 0.73      # height of Vera's digits, in ems
 MAX_DOTS = 2000
 DROP_SHARE = 0.3         # at most this share of the dots go to keep numbers off the line
-DROP_FEW = 0.03          # at the least dots, up to this share whose numbers find no room go
+DROP_FEW = 0.03          # at the least dots, up to this share of dots without room go
+ANEW_ROUNDS = 3          # else so many rounds of fewer dots placed anew, then they go
 MIN_LABEL_PT = 7.0       # the smallest number a template may print (docs/templates.md)
 MIN_DOT_RADIUS_MM = 0.45  # the smallest dot drawn where a line is short for its dots (adult's)
 #: The line a dot needs, in least gaps: the best chords leave the arc between dots uneven
@@ -473,6 +474,7 @@ def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, 
     ``fewest``) and the numbers placed again, starting at that smallest size."""
     fpt = template.label_font_pt
     before = math.inf                # dots of the previous round: a round must take fewer
+    anew = 0                         # rounds at or under the floor
     while True:
         with t("dots"):
             shaped = _shape_dots(path, k, line, to_page, g, lift)
@@ -485,15 +487,18 @@ def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, 
         if unplaced == 0 and bad <= 0.02 * len(idx):
             return (*shaped, boxes, placed, fpt, bad)
         floor = len(idx) <= fewest
-        if len(idx) >= before or floor and unplaced <= DROP_FEW * len(idx):
-            # no fewer dots to try (the floor, or the jumps' own dots): the dots whose
-            # numbers found no room go (a number is never printed over another)
-            idx, jump, boxes, placed, bad = _dropping_unplaced(
-                q, idx, shaped[3], boxes, placed, bad, lay, g, seed, printed, fpt)
-            return shaped[0], q, idx, jump, boxes, placed, fpt, bad
+        anew += floor
+        last = len(idx) >= before or anew > ANEW_ROUNDS
+        if last or floor and unplaced <= DROP_FEW * len(idx):
+            # no fewer dots to try, or only a few without room: those dots go (a number is
+            # never printed over another), unless their going takes many others with it
+            dropped = _dropping_unplaced(q, idx, shaped[3], boxes, placed, bad, lay, g, seed,
+                                         printed, fpt)
+            if last or len(dropped[0]) >= len(idx) - 2 * unplaced:
+                return (shaped[0], q, *dropped[:4], fpt, dropped[4])
         before = len(idx)
-        # under the floor already (a line too short for it), fewer dots placed anew: dropping
-        # many would leave chords that cut across the shape
+        # at the floor or under it (a line too short for it), fewer dots placed anew: a dot
+        # dropped can take others with it (drop_dots) and leave chords across the shape
         k = len(idx) - bad if floor else max(fewest, min(int(0.9 * len(idx)), len(idx) - bad))
 
 
