@@ -433,13 +433,45 @@ def subject_drawing(drawing: Drawing, subject, k: int, level: int, template, pag
     if not chosen.segments:
         return drawing
     t = Timings()
-    graph = graph_from_edges(chosen, params, t)
-    start, end = drawing.ends or (None, None)
-    # a puzzle's dots cannot retrace a contour (two numbers on one dot): odd vertices are
-    # always joined directly, by a jump, never by duplicating contour edges
-    path = find_path(graph, replace(params, kappa=1.0, epsilon=10000.0), start, end, t)
+    # the whole photo has no outline to keep: its contours are chosen by rank alone
+    guard = jumps == "draw" and not subject.mask.all()
+    chosen, graph, path = _walked(chosen, params, drawing.ends or (None, None), t,
+                                  AUX_SHARE if guard else np.inf)
     return Drawing(photo=ph, params=params, edges=chosen, contour_graph=graph, path=path,
                    timings=dict(t), ends=drawing.ends, details=details)
+
+
+#: The share of a puzzle's walk its drawn jumps may take: the contract's 10% of the line, less
+#: a little for the curves (the estimate of :func:`~dotpuzzle.subject.contours._by_rank`
+#: misses jumps the Euler walk adds, 11-15% on two of the study's hard puzzles)
+AUX_SHARE = 0.09
+
+
+def _walked(chosen: Edges, params: Params, ends, t, share=AUX_SHARE, rounds=8):
+    """The graph of ``chosen`` and its walk; while the walk's jumps take over ``share`` of it,
+    the contour with the longest jumps (:func:`~dotpuzzle.subject.contours.jump_lengths`,
+    never the longest contour) is left out and the walk found again."""
+    from .subject.contours import jump_lengths
+
+    # a puzzle's dots cannot retrace a contour (two numbers on one dot): odd vertices are
+    # always joined directly, by a jump, never by duplicating contour edges
+    walk_params = replace(params, kappa=1.0, epsilon=10000.0)
+    for round_ in range(rounds + 1):
+        graph = graph_from_edges(chosen, params, t)
+        path = find_path(graph, walk_params, *ends, t)
+        st = path.stats
+        if st["auxiliary_length"] <= share * st["walk_length"] or round_ == rounds:
+            break
+        lengths = [np.hypot(*np.diff(np.asarray(p, float), axis=0).T).sum()
+                   for p in chosen.segments]
+        cost = jump_lengths(chosen.segments, int(np.argmax(lengths)))
+        if len(cost) < 2 or cost.max() <= 0:
+            break
+        worst = int(np.argmax(cost))
+        keep = np.arange(len(chosen.segments)) != worst
+        chosen = replace(chosen, segments=tuple(p for p, k in zip(chosen.segments, keep) if k),
+                         levels=chosen.levels[keep], closed=chosen.closed[keep])
+    return chosen, graph, path
 
 
 def default_title(path) -> str:

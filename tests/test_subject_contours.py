@@ -67,3 +67,35 @@ def test_whole_photo_has_no_outline(disc_with_eye):
     known = {tuple(p) for s in edges.segments for p in np.round(s, 6)}
     assert all(tuple(p) in known for s in out.segments for p in np.round(s, 6))
     assert sum(turn_cost(s, 2.0) for s in out.segments) <= 60
+
+
+def _ring(cx, cy, r, n):
+    a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    p = np.column_stack([cx + r * np.cos(a), cy + r * np.sin(a)])
+    return np.vstack([p, p[:1]])
+
+
+def test_contours_whose_jumps_take_too_much_of_the_walk_are_left_out():
+    # an outline (a ring of radius 100) and six small rings 150 px away from it: walking
+    # them all draws ~2 x 6 x 60 px of jumps against ~630 + 6 x 60 px of shape, so the walk
+    # leaves out rings, the farthest first, until its jumps are within 9%, and keeps the
+    # outline; two rings touching the outline cost no jump and stay
+    from dotpuzzle.api import _walked
+    from dotpuzzle.image.edges import Edges
+    from dotpuzzle.timing import Timings
+    near = [_ring(200 + 100 + 4, 200, 4, 16), _ring(200 - 100 - 4, 200, 4, 16)]
+    far = [_ring(200 + 250 * np.cos(a), 200 + 250 * np.sin(a), 10, 24)
+           for a in np.linspace(0, 2 * np.pi, 6, endpoint=False)]
+    segs = (_ring(200, 200, 100, 200),) + tuple(near) + tuple(far)
+    edges = Edges(segments=segs, levels=np.ones(len(segs), int),
+                  closed=np.ones(len(segs), bool), maps=np.zeros((1, 500, 500), bool),
+                  shape=(500, 500))
+    chosen, _, path = _walked(edges, Params(), (None, None), Timings(), share=0.09)
+    st = path.stats
+    assert st["auxiliary_length"] <= 0.09 * st["walk_length"]
+    assert any(np.array_equal(s, segs[0]) for s in chosen.segments)       # the outline
+    assert sum(any(np.array_equal(s, n) for s in chosen.segments) for n in near) == 2
+    assert len(chosen.segments) < len(segs)
+    # nothing to guard: everything stays
+    same, _, _ = _walked(edges, Params(), (None, None), Timings(), share=np.inf)
+    assert len(same.segments) == len(segs)

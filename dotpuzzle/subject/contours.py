@@ -261,6 +261,19 @@ def _by_rank(pieces, levels, budget, tolerance_px, drawn=(), jump_share=JUMP_SHA
     return chosen, np.array(chosen_levels, int)
 
 
+def jump_lengths(segments, keep):
+    """The jumps each contour of ``segments`` costs the line, estimated as in :func:`_by_rank`
+    (its ends' distances to the other contours, twice the shortest for a closed one); 0 for
+    the index ``keep`` (the outline, which is never dropped for its jumps)."""
+    segs = [np.asarray(p, float) for p in segments]
+    out = np.zeros(len(segs))
+    for i in range(len(segs)):
+        others = [p for j, p in enumerate(segs) if j != i]
+        if i != keep and others:
+            out[i] = _gap(cKDTree(np.vstack(others)), segs[i])[1]
+    return out
+
+
 def _gap(tree, piece):
     """The shortest distance from ``piece`` to the drawn contours (``tree``, a cKDTree of
     their points), and the jumps to and from it: its two ends' distances, or twice the
