@@ -471,7 +471,10 @@ def _stats(k, q, idx, jump, placed, scale, unclear):
 def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, details_mm, t):
     """Dots (:func:`_shape_dots`) and their numbers (:func:`_fit_labels`); where the numbers
     do not fit even at the smallest type, fewer dots (as many fewer as numbers failed, down to
-    ``fewest``) and the numbers placed again, starting at that smallest size."""
+    ``fewest``) and the numbers placed again, starting at that smallest size. At ``fewest``
+    (or under it, on a line too short for it) the few dots whose numbers find no room go, if
+    that takes few others with it; else fewer dots are placed anew, :data:`ANEW_ROUNDS` times
+    at most."""
     fpt = template.label_font_pt
     before = math.inf                # dots of the previous round: a round must take fewer
     anew = 0                         # rounds at or under the floor
@@ -499,7 +502,8 @@ def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, 
         before = len(idx)
         # at the floor or under it (a line too short for it), fewer dots placed anew: a dot
         # dropped can take others with it (drop_dots) and leave chords across the shape
-        k = len(idx) - bad if floor else max(fewest, min(int(0.9 * len(idx)), len(idx) - bad))
+        k = max(10, len(idx) - bad) if floor else \
+            max(fewest, min(int(0.9 * len(idx)), len(idx) - bad))
 
 
 def _dropping_unplaced(q, idx, jump, boxes, placed, bad, lay, g: _Geometry, seed, printed,
