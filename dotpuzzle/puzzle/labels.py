@@ -23,6 +23,8 @@ import numba
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .draws import integers, random, raw_block, settle_state
+
 RINGS_MM = (0.3, 0.9, 1.6, 2.5, 3.5)  # gap between a dot's edge and its label's box
 DIRECTIONS = 16
 OVERLAP_PENALTY = 1e4
@@ -135,7 +137,8 @@ def _dot_hits(flat, xy, radii, reach):
     so each box looks at the 3 x 3 cells around its centre."""
     n = len(flat)
     cell = reach * 1.001 + 1e-9
-    lx, ly, nx, ny, start, members, _ = _bins(xy[:, 0], xy[:, 1], cell)
+    # contiguous copies: _bins then compiles for one array layout, as _overlaps calls it
+    lx, ly, nx, ny, start, members, _ = _bins(xy[:, 0].copy(), xy[:, 1].copy(), cell)
     hits, near = np.zeros(n, np.bool_), np.zeros(n, np.int64)
     bound = (reach * (1 + 1e-9)) ** 2
     for b in range(n):
@@ -319,23 +322,23 @@ def _greedy(cost, ptr, nbr, choice, overlap, order, n_ok):
 
 
 @numba.njit(cache=True, nogil=True)
-def _anneal(cost, ptr, nbr, choice, overlap, movable, opt_ptr, opts, rng, steps):
+def _anneal(cost, ptr, nbr, choice, overlap, movable, opt_ptr, opts, raw, st, steps):
     C = cost.shape[1]
     temp0, temp1 = 20.0, 0.05
     for t in range(steps):
-        i = movable[rng.integers(0, len(movable))]
-        c = opts[opt_ptr[i] + rng.integers(0, opt_ptr[i + 1] - opt_ptr[i])]
+        i = movable[integers(raw, st, len(movable))]
+        c = opts[opt_ptr[i] + integers(raw, st, opt_ptr[i + 1] - opt_ptr[i])]
         cur = choice[i]
         if c == cur:
             continue
         # the change: own cost, and overlaps with the others' current labels
-        _choose(ptr, nbr, choice, overlap, C, i, -1)
+        _choose(ptr, nbr, choice, overlap, C, i, np.int64(-1))  # not a literal: one compile
         d = _energy(cost, overlap, i, c) - _energy(cost, overlap, i, cur)
         if d <= 0:
             take = True
         else:
             temp = temp0 * (temp1 / temp0) ** (t / max(steps - 1, 1))
-            take = rng.random() < math.exp(-d / temp)
+            take = random(raw, st) < math.exp(-d / temp)
         _choose(ptr, nbr, choice, overlap, C, i, c if take else cur)
 
 
@@ -346,7 +349,7 @@ def _settle(cost, ptr, nbr, choice, overlap, movable, sweeps):
         changed = False
         for i in movable:
             cur = choice[i]
-            _choose(ptr, nbr, choice, overlap, C, i, -1)
+            _choose(ptr, nbr, choice, overlap, C, i, np.int64(-1))  # not a literal: one compile
             c = _best(cost, overlap, i)
             _choose(ptr, nbr, choice, overlap, C, i, c)
             changed |= c != cur
@@ -364,11 +367,21 @@ def greedy_start(ch, n_ok):
 def anneal(ch, movable, rng, steps):
     """Simulated annealing on single-label moves of the dots ``movable``: a random dot, a
     random allowed candidate for it, taken if the energy falls, else with probability
-    exp(-rise / T), T falling geometrically from 20 to 0.05."""
+    exp(-rise / T), T falling geometrically from 20 to 0.05. ``rng`` (PCG64) makes the draws
+    and ends where a Generator drawn from inside the loop would."""
     ok = np.isfinite(ch.cost)
     opt_ptr = np.concatenate([[0], np.cumsum(ok.sum(axis=1))])
-    _anneal(ch.cost, ch.ptr, ch.nbr, ch.choice, ch.overlap, np.asarray(movable, np.int64),
-            opt_ptr, np.nonzero(ok)[1].astype(np.int64), rng, int(steps))
+    args = (np.asarray(movable, np.int64), opt_ptr, np.nonzero(ok)[1].astype(np.int64))
+    words = 2 * int(steps) + 1024      # a step reads at most two words but for rejections
+    while True:
+        raw, st = raw_block(rng, words)
+        choice, overlap = ch.choice.copy(), ch.overlap.copy()
+        _anneal(ch.cost, ch.ptr, ch.nbr, choice, overlap, *args, raw, st, int(steps))
+        if not st[3]:
+            break
+        words *= 2                      # the block ran out: again from the start, longer
+    ch.choice[:], ch.overlap[:] = choice, overlap
+    settle_state(rng, st)
 
 
 def settle(ch, movable, sweeps=3):
