@@ -18,9 +18,10 @@ _DX = np.array([-1, 0, 1, -1, 1, -1, 0, 1], dtype=np.int64)
 
 
 @njit(cache=True, nogil=True)
-def _links(skel, dy, dx):
+def _links(skel, dy, dx, links):
+    # links (zeros, uint8) comes from the caller: an array made in a kernel costs numba a
+    # compilation per dtype and shape on the first run; bit k: linked to neighbour k
     h, w = skel.shape
-    links = np.zeros((h, w), dtype=np.uint8)  # bit k: linked to neighbour k
     for y in range(h):
         for x in range(w):
             if not skel[y, x]:
@@ -48,21 +49,11 @@ def _popcount(m):
 
 
 @njit(cache=True, nogil=True)
-def _trace(skel, links, dy, dx):
-    """All chains: (ys, xs, start of each chain in them and the total, which are closed)."""
+def _trace(skel, links, dy, dx, deg, visited, out_y, out_x, starts, closed):
+    """All chains into ``out_y``, ``out_x`` (pixels), ``starts`` (where each chain starts in
+    them) and ``closed`` (which are loops); returns (pixels written, chains written). The
+    caller makes the arrays (``deg`` and ``visited`` zeros of the image's shape)."""
     h, w = skel.shape
-    n_pix = 0
-    for y in range(h):
-        for x in range(w):
-            if skel[y, x]:
-                n_pix += 1
-    cap = 3 * n_pix + 16
-    out_y = np.empty(cap, np.int64)
-    out_x = np.empty(cap, np.int64)
-    starts = np.empty(cap + 1, np.int64)
-    closed = np.zeros(cap, np.bool_)
-    visited = np.zeros((h, w), np.bool_)
-    deg = np.zeros((h, w), np.int64)
     for y in range(h):
         for x in range(w):
             deg[y, x] = _popcount(links[y, x])
@@ -71,7 +62,7 @@ def _trace(skel, links, dy, dx):
     n_out, n_chain = _trace_loops(skel, links, deg, visited, dy, dx, out_y, out_x, starts,
                                   closed, n_out, n_chain)
     starts[n_chain] = n_out
-    return out_y[:n_out], out_x[:n_out], starts[:n_chain + 1], closed[:n_chain]
+    return n_out, n_chain
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -188,8 +179,13 @@ def trace_chains(skeleton):
         Which chains are closed loops.
     """
     skel = np.ascontiguousarray(skeleton, dtype=np.bool_)
-    links = _links(skel, _DY, _DX)
-    ys, xs, starts, closed = _trace(skel, links, _DY, _DX)
+    links = _links(skel, _DY, _DX, np.zeros(skel.shape, np.uint8))
+    cap = 3 * int(np.count_nonzero(skel)) + 16
+    ys, xs = np.empty(cap, np.int64), np.empty(cap, np.int64)
+    starts, closed = np.empty(cap + 1, np.int64), np.zeros(cap, np.bool_)
+    n_out, n_chain = _trace(skel, links, _DY, _DX, np.zeros(skel.shape, np.int64),
+                            np.zeros(skel.shape, np.bool_), ys, xs, starts, closed)
+    ys, xs, starts, closed = ys[:n_out], xs[:n_out], starts[:n_chain + 1], closed[:n_chain]
     xy = np.stack([xs, ys], axis=1)
     chains = [xy[starts[i]:starts[i + 1]] for i in range(len(starts) - 1)]
     return chains, closed

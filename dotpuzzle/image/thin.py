@@ -40,11 +40,11 @@ LUT_1, LUT_2 = _luts()
 
 
 @njit(cache=True, nogil=True)
-def _thin(img, ys, xs, lut1, lut2):
+def _thin(img, ys, xs, lut1, lut2, alive, kill):
+    # alive (all True) and kill come from the caller: an array made in a kernel costs numba
+    # a compilation per dtype and shape on the first run
     h, w = img.shape
     n = ys.shape[0]
-    alive = np.ones(n, np.bool_)
-    kill = np.empty(n, np.int64)
     changed = True
     while changed:
         changed = False
@@ -100,4 +100,6 @@ def thin(image):
     """
     img = np.ascontiguousarray(image, dtype=bool).astype(np.uint8)
     ys, xs = np.nonzero(img)
-    return _thin(img, ys.astype(np.int64), xs.astype(np.int64), LUT_1, LUT_2).astype(bool)
+    n = len(ys)
+    return _thin(img, ys.astype(np.int64), xs.astype(np.int64), LUT_1, LUT_2,
+                 np.ones(n, np.bool_), np.empty(n, np.int64)).astype(bool)
