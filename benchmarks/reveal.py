@@ -1,6 +1,7 @@
 """Puzzles that reveal their picture: what each difficulty's puzzle is, photo by photo.
 
-    python benchmarks/reveal.py [--photos DIR] [--difficulties easy,medium,hard,expert] > out.md
+    python benchmarks/reveal.py [--photos DIR] [--difficulties easy,medium,hard,expert]
+                                [--subject auto|all] > out.md
 
 For the three samples (and every photo in ``--photos``, e.g. a study's photos), ``make`` at
 each difficulty with the defaults, in one process: dots asked and placed, the line-to-chord
@@ -8,7 +9,8 @@ deviation p95 (``stats.fidelity_p95_mm``), the auxiliary share of the line
 (``auxiliary_length / path_length``, as the contract's check computes it), the numbers'
 size, how many numbers are unplaced or on the line, given details, whether the subject fell
 back, and the seconds of ``make`` (in-process, warm: a first run of each photo is thrown
-away). Prints a Markdown table per difficulty and a summary line each.
+away). Prints a Markdown table per difficulty and a summary line each. ``--subject all``
+makes every puzzle of the whole photo (what ``auto`` falls back to).
 """
 from __future__ import annotations
 
@@ -24,9 +26,9 @@ from dotpuzzle.api import result_json
 SAMPLES = Path(__file__).resolve().parents[1] / "samples"
 
 
-def one(path, difficulty):
+def one(path, difficulty, subject="auto"):
     t = time.perf_counter()
-    d, pz = dp.make(str(path), difficulty=difficulty)
+    d, pz = dp.make(str(path), difficulty=difficulty, subject=subject)
     secs = time.perf_counter() - t
     st = result_json(d, puzzle=pz)["stats"]
     on_line = round((1 - st["labels_clear_of_line"]) * pz.n_dots)
@@ -62,6 +64,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--photos", help="a folder of more photos (.jpg, .png)")
     ap.add_argument("--difficulties", default="easy,medium,hard,expert")
+    ap.add_argument("--subject", default="auto", choices=("auto", "all"),
+                    help="all: every puzzle of the whole photo")
     a = ap.parse_args(argv)
     paths = sorted(SAMPLES.glob("*.jpg"))
     if a.photos:
@@ -70,7 +74,7 @@ def main(argv=None):
     for p in paths[:1]:
         dp.make(str(p))                          # imports and numba's cache, not timed
     for diff in a.difficulties.split(","):
-        table([one(p, diff) for p in paths], diff)
+        table([one(p, diff, a.subject) for p in paths], diff)
     return 0
 
 

@@ -409,6 +409,14 @@ def _whole_photo(h, w, reason=""):
                    "auto" if reason else "all")
 
 
+#: The whole photo's group of contours (:func:`~dotpuzzle.subject.group.grow_group`) is
+#: grown to at least this many of the template's dot spacings per dot: the dots gather where
+#: the line turns and their numbers need room beside it, so a line of K spacings carried K
+#: dots on 8 of 20 whole-photo puzzles (3 samples, coffee and rocket, 4 difficulties), one
+#: of 1.5 on 13, one of 2 on 15 at a third more auxiliary (docs/benchmarks.md section 12)
+LINE_PER_DOT = 1.5
+
+
 def subject_drawing(drawing: Drawing, subject, k: int, level: int, template, page=None,
                     orientation=None, jumps: str = "draw") -> Drawing:
     """The drawing of a puzzle of ``k`` dots: the subject's outline and inner contours up to
@@ -416,7 +424,7 @@ def subject_drawing(drawing: Drawing, subject, k: int, level: int, template, pag
     walked into one line with the drawing's custom ends; with the template's given details
     (:func:`~dotpuzzle.subject.contours.given_details`) in ``details``. Jumps the solver
     draws are kept short; with ``jumps="lift"`` an inner contour may lie anywhere."""
-    from .puzzle.layout import picture_scale
+    from .puzzle.layout import dot_spacing, picture_scale
     from .subject.contours import subject_contours
 
     params, ph = drawing.params, drawing.photo
@@ -429,7 +437,9 @@ def subject_drawing(drawing: Drawing, subject, k: int, level: int, template, pag
                                        params.detail_tolerance_mm / mm_per_px, level,
                                        snap_px=params.outline_snap,
                                        details=template.given_details,
-                                       jump_share=np.inf if jumps == "lift" else None)
+                                       jump_share=np.inf if jumps == "lift" else None,
+                                       least_px=LINE_PER_DOT * k * dot_spacing(template)
+                                       / mm_per_px)
     if not chosen.segments:
         return drawing
     t = Timings()

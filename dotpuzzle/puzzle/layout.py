@@ -169,6 +169,12 @@ def picture_scale(template: Template, size, page: str | None = None,
     return best
 
 
+def dot_spacing(template: Template) -> float:
+    """The spacing (mm) the template asks between consecutive dots: a line shorter than K
+    times it cannot carry K dots (:func:`layout_puzzle` then places fewer)."""
+    return _Geometry.of(template).min_gap
+
+
 def fit_line(line: Line, to_source, picture, inset, frame=None, photo_size=None,
              page_size=None):
     """The map working px -> page mm that makes the line fill ``picture`` less ``inset``.

@@ -11,7 +11,9 @@ picture. So the puzzle's drawing is chosen to fit the dots (a budget of turns, n
    its outline, ranked by significance (length over level, the measure puzzles already use);
 3. the budget: a contour costs the vertices of its Douglas-Peucker polygon at ``tolerance_px``
    (what the dots need to draw it that closely); the outline first, then inner contours in
-   rank order while the total stays within K;
+   rank order while the total stays within K; the whole photo, which has no outline to keep
+   them together, takes a group of contours grown from a significant one instead
+   (:mod:`.group`), so that the jumps between them stay short;
 4. given details, as printed dot-to-dot books have them: a few small closed contours left
    over (an eye, a nostril, a wheel's hub), too small for dots of their own, clear of the
    chosen ones; the page prints them as thin lines (:func:`given_details`).
@@ -28,6 +30,7 @@ from skimage.measure import find_contours
 
 from ..image.edges import Edges
 from ..polyline import length, simplify
+from .group import grow_group
 
 
 def mask_outline(mask, edge_points=None, snap_px=3.0, min_share=0.08):
@@ -121,7 +124,7 @@ JUMP_SHARE = 0.05
 
 
 def subject_contours(edges: Edges, mask, dots, tolerance_px, level=None, snap_px=3.0,
-                     margin_px=5.0, min_px=None, details=0, jump_share=None):
+                     margin_px=5.0, min_px=None, details=0, jump_share=None, least_px=0.0):
     """The contours a puzzle of ``dots`` dots draws: the subject's outline and inner lines.
 
     Parameters
@@ -145,6 +148,10 @@ def subject_contours(edges: Edges, mask, dots, tolerance_px, level=None, snap_px
     jump_share : float, optional
         The jumps between the contours (estimated) stay within this share of the line;
         default :data:`JUMP_SHARE`; inf when the solver lifts the pencil for them.
+    least_px : float
+        The whole photo's line the dots need (working pixels): its group of contours
+        (:func:`~dotpuzzle.subject.group.grow_group`) relaxes its jumps' share only as far
+        as reaches it. Unused with a subject, or with ``jump_share`` inf.
 
     Returns
     -------
@@ -160,8 +167,11 @@ def subject_contours(edges: Edges, mask, dots, tolerance_px, level=None, snap_px
     outline = [] if whole else mask_outline(mask, _points(edges), snap_px)
     budget = int(dots) - sum(turn_cost(r, tolerance_px) for r in outline)
     pieces, levels = inner_pieces(edges, mask, level, 0.0 if whole else margin_px, min_px)
-    chosen, chosen_levels = _by_rank(pieces, levels, budget, tolerance_px, outline,
-                                     JUMP_SHARE if jump_share is None else jump_share)
+    share = JUMP_SHARE if jump_share is None else jump_share
+    if whole and np.isfinite(share):
+        chosen, chosen_levels = _grown(pieces, levels, budget, tolerance_px, share, least_px)
+    else:
+        chosen, chosen_levels = _by_rank(pieces, levels, budget, tolerance_px, outline, share)
     segs = tuple(outline) + tuple(chosen)
     lv = np.concatenate([np.ones(len(outline), int), chosen_levels]).astype(edges.levels.dtype)
     closed = np.array([True] * len(outline)
@@ -227,8 +237,9 @@ def _by_rank(pieces, levels, budget, tolerance_px, drawn=(), jump_share=JUMP_SHA
 
     With an outline (``drawn``), a contour further from those already chosen than half its
     own length is left out (the jump to it would draw more connection than shape), and so is
-    one whose jumps would take the line's over ``jump_share``. The whole photo has no
-    outline to keep its contours near: its first contours would leave no room for others.
+    one whose jumps would take the line's over ``jump_share``. Without one (the whole photo
+    with ``jumps="lift"``, whose jumps are not drawn), rank alone: the whole photo whose
+    jumps are drawn grows a group instead (:func:`_grown`).
     """
     if not pieces or budget <= 0:
         return [], np.zeros(0, int)
@@ -259,6 +270,19 @@ def _by_rank(pieces, levels, budget, tolerance_px, drawn=(), jump_share=JUMP_SHA
         if budget < 2:
             break
     return chosen, np.array(chosen_levels, int)
+
+
+def _grown(pieces, levels, budget, tolerance_px, share, least_px):
+    """The whole photo's contours, in the order they joined a group grown from one of the
+    most significant (:func:`~dotpuzzle.subject.group.grow_group`), its jumps within
+    ``share`` of the line where the line still reaches ``least_px``; ranked as
+    :func:`_by_rank` ranks them."""
+    if not pieces or budget <= 0:
+        return [], np.zeros(0, int)
+    score = np.array([length(p) for p in pieces]) / np.maximum(levels, 1)
+    costs = np.array([turn_cost(p, tolerance_px) for p in pieces], int)
+    order, _ = grow_group(pieces, score, costs, budget, share, least_px)
+    return [pieces[i] for i in order], np.asarray(levels, int)[order]
 
 
 def jump_lengths(segments, keep):
