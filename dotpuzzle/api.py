@@ -307,9 +307,9 @@ def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = N
     t = Timings()
     fewest = fewest_dots(difficulty, dots, tpl)
 
-    def of(subj):
+    def of(subj, line_per_dot=LINE_PER_DOT):
         source, line = _puzzle_line(drawing, subj, k, level, tpl, page, orientation, seed,
-                                    span, t, jumps)
+                                    span, t, jumps, line_per_dot)
         ph = drawing.photo
         pz = layout_puzzle(line, drawing.to_source, tpl, k, title, page, seed, gutters, t,
                            frame=drawing.frame if span is not None else None,
@@ -319,19 +319,63 @@ def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = N
         return replace(pz, stats={**pz.stats, **_line_stats(source, line)},
                        subject=subject_json(subj, ph))
 
-    pz = of(subject)
+    grows = drawing.params.dot_placement == "shape" and span is None and jumps == "draw"
+    pz = _carrying(of, subject, k, fewest, grows)
     wider = _outgrown(subject, pz, fewest, drawing.edges.shape)
     if wider is not None:
         # the subject cannot carry the difficulty's dots with room for their numbers: the
         # whole photo, if that does better
         try:
-            alt = of(wider)
+            alt = _carrying(of, wider, k, fewest, grows)
         except UsageError:          # the whole photo's jumps do not fit its dots either
             alt = None
         if alt is not None and _fits(alt, fewest) > _fits(pz, fewest):
             pz = alt
     drawing.timings.update({key: drawing.timings.get(key, 0.0) + v for key, v in t.items()})
     return pz
+
+
+#: A whole photo's group whose puzzle leaves dots out is grown again this much longer, at
+#: most twice: at 1.5 spacings a dot the samples, coffee and rocket got exactly K on 12 of
+#: their 15 easy to hard puzzles, and the motorcycle's expert 292 dots (under its range's
+#: 300); grown again, 15 of 15 and 300
+GROW_AGAIN = 1.5
+
+
+def _carrying(of, subject, k, fewest, grows=True):
+    """``of(subject)``, the puzzle of a subject; for the whole photo, whose group of contours
+    is grown to :data:`LINE_PER_DOT` spacings a dot, grown :data:`GROW_AGAIN` times longer
+    while it carries fewer than ``k`` dots, its numbers are not clear or its order is
+    ambiguous (a jump's chord over a dot): a longer line has more room beside it and more
+    jumps, so it is only as long as the dots need. Where no group keeps the difficulty
+    (:func:`_keeps`), the contours by rank alone are tried too: spread over the photo, they
+    leave the numbers more room (the motorcycle's expert: 405 dots, 5 numbers unclear, where
+    its group's 300 had 16). The puzzle that keeps the difficulty best, the first of those."""
+    best = of(subject)
+    if not grows or not (subject is None or subject.mask.all()):
+        return best
+    for times in (GROW_AGAIN, GROW_AGAIN ** 2):
+        kept = _keeps(best, fewest)
+        if best.n_dots >= k and kept[0] and kept[2]:
+            return best
+        pz = of(subject, LINE_PER_DOT * times)
+        if _keeps(pz, fewest) > _keeps(best, fewest):
+            best = pz
+    if not all(_keeps(best, fewest)[:2]):
+        try:
+            by_rank = of(subject, 0.0)
+        except UsageError:          # by rank, more jumps than dots can end: not an option
+            return best
+        if _keeps(by_rank, fewest) > _keeps(best, fewest):
+            best = by_rank
+    return best
+
+
+def _keeps(pz, fewest):
+    """How well a whole photo's puzzle keeps its difficulty: its order unambiguous (no dot
+    on the chord of two others), then :func:`_fits`."""
+    from .puzzle.layout import ambiguous_pairs
+    return (not ambiguous_pairs(pz.dots, pz.dot_radius_mm), *_fits(pz, fewest))
 
 
 def _fits(pz, fewest):
@@ -361,13 +405,13 @@ def _outgrown(subject, pz, fewest, shape):
 
 
 def _puzzle_line(drawing: Drawing, subject, k, level, tpl, page, orientation, seed, span, t,
-                 jumps="draw"):
+                 jumps="draw", line_per_dot=None):
     """The drawing a puzzle's line comes from, and the line: the contours chosen to fit its
     ``k`` dots (``dot_placement="shape"``), or the paper's line simplified to them."""
     if drawing.params.dot_placement == "shape" and span is None:
         with t("subject"):
             source = subject_drawing(drawing, subject, k, level, tpl, page, orientation,
-                                     jumps)
+                                     jumps, line_per_dot)
         return source, source.line(source.levels, seed)
     return drawing, drawing.line(level, seed, max_edges=puzzle_edges(k), span=span)
 
@@ -410,20 +454,22 @@ def _whole_photo(h, w, reason=""):
 
 
 #: The whole photo's group of contours (:func:`~dotpuzzle.subject.group.grow_group`) is
-#: grown to at least this many of the template's dot spacings per dot: the dots gather where
+#: grown to at least this many of the template's dot spacings a dot: the dots gather where
 #: the line turns and their numbers need room beside it, so a line of K spacings carried K
-#: dots on 8 of 20 whole-photo puzzles (3 samples, coffee and rocket, 4 difficulties), one
-#: of 1.5 on 13, one of 2 on 15 at a third more auxiliary (docs/benchmarks.md section 12)
+#: dots on 8 of 15 easy to hard whole-photo puzzles (the samples, coffee and rocket), one of
+#: 1.5 on 12, one of 2 on 14 at more auxiliary (docs/benchmarks.md section 12)
 LINE_PER_DOT = 1.5
 
 
 def subject_drawing(drawing: Drawing, subject, k: int, level: int, template, page=None,
-                    orientation=None, jumps: str = "draw") -> Drawing:
+                    orientation=None, jumps: str = "draw", line_per_dot=None) -> Drawing:
     """The drawing of a puzzle of ``k`` dots: the subject's outline and inner contours up to
     ``level``, as many as the dots can draw at ``params.detail_tolerance_mm`` on the page,
     walked into one line with the drawing's custom ends; with the template's given details
     (:func:`~dotpuzzle.subject.contours.given_details`) in ``details``. Jumps the solver
-    draws are kept short; with ``jumps="lift"`` an inner contour may lie anywhere."""
+    draws are kept short; with ``jumps="lift"`` an inner contour may lie anywhere. The
+    whole photo's contours are a group grown to ``line_per_dot`` dot spacings a dot
+    (default :data:`LINE_PER_DOT`; 0: no group, its contours by rank alone)."""
     from .puzzle.layout import dot_spacing, picture_scale
     from .subject.contours import subject_contours
 
@@ -437,13 +483,17 @@ def subject_drawing(drawing: Drawing, subject, k: int, level: int, template, pag
                                        params.detail_tolerance_mm / mm_per_px, level,
                                        snap_px=params.outline_snap,
                                        details=template.given_details,
-                                       jump_share=np.inf if jumps == "lift" else None,
-                                       least_px=LINE_PER_DOT * k * dot_spacing(template)
-                                       / mm_per_px)
+                                       jump_share=np.inf if jumps == "lift"
+                                       or line_per_dot == 0 else None,
+                                       least_px=(line_per_dot or LINE_PER_DOT) * k
+                                       * dot_spacing(template) / mm_per_px)
     if not chosen.segments:
         return drawing
     t = Timings()
-    # the whole photo has no outline to keep: its contours are chosen by rank alone
+    # the whole photo's group holds its own jumps as short as its dots allow (subject/
+    # group.py): a contour left out cuts the line it was grown to for them, and the group
+    # grown again for the dots jumped more (hard: 14-36% auxiliary with this guard, 11-34%
+    # without, on the samples, coffee and rocket)
     guard = jumps == "draw" and not subject.mask.all()
     chosen, graph, path = _walked(chosen, params, drawing.ends or (None, None), t,
                                   AUX_SHARE if guard else np.inf)

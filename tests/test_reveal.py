@@ -209,14 +209,19 @@ def test_an_auto_subject_too_small_for_its_dots_falls_back_only_when_that_does_b
 
 
 def test_more_jumps_than_dots_can_end_is_a_usage_error_and_no_fallback_breaks_on_it():
-    # the whole of chelsea's photo at level 3 has some 160 jumps between its contours: their
-    # ends do not all fit as dots 1.4 mm apart on the adult page at expert
+    # the whole of chelsea's photo at level 3, its contours by rank (the pencil lifted for the
+    # jumps, so no group is grown), has some 160 jumps between its contours: their ends do not
+    # all fit as dots 1.4 mm apart on the adult page at expert
     from conftest import SAMPLES
     from dotpuzzle.errors import UsageError
     with pytest.raises(UsageError) as e:
-        make(SAMPLES / "chelsea.jpg", difficulty="expert", template="adult", subject="all")
+        make(SAMPLES / "chelsea.jpg", difficulty="expert", template="adult", subject="all",
+             jumps="lift")
     assert e.value.param == "dots" and "jumps" in str(e.value)
-    # auto's subject is small for expert; the whole photo tried in its place cannot be laid
-    # out, so the subject's puzzle stays (this was an internal error)
+    # drawn jumps: a group of contours grown for short jumps (subject/group.py) has fewer
+    _, pz = make(SAMPLES / "chelsea.jpg", difficulty="expert", template="adult", subject="all")
+    assert pz.n_dots >= 300
+    # auto's subject is small for expert; it keeps its puzzle (this was an internal error
+    # while the whole photo tried in its place could not be laid out)
     _, pz = make(SAMPLES / "chelsea.jpg", difficulty="expert", template="adult")
     assert not pz.subject["fallback"] and pz.n_dots >= 150

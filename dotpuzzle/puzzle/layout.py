@@ -427,6 +427,10 @@ def _straight_jumps(path, line: Line, to_page, shortest, loop_gap):
     runs = [0] + [b for _, b in cuts]
     cuts = [(_short_of(s, path, r, a, loop_gap), b) for r, (a, b) in zip(runs, cuts)]
     end = _short_of(s, path, runs[-1], len(path) - 1, loop_gap)
+    if cuts:
+        # a line that comes back to where it began over its jumps (a closed contour left for
+        # others and taken up again) stops short of its first dot too, not on it
+        end = _short_of(s, path, 0, end, loop_gap)
     path = path[:end + 1]
     pieces, spans, last, n = [], [], 0, 0
     for a, b in cuts:

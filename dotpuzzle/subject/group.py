@@ -116,6 +116,7 @@ def _grown(near, tour, n, rank, costs, seed, budget, share, least_px, beat=np.in
             if line >= least_px or not fit.any():
                 break
             # the least relaxation: the share that admits one more contour, any distance off
+            # (held from then on: the contours within it join by rank again)
             i = int(np.flatnonzero(fit)[np.argmin(need[fit])])
             share = max(share, float(need[i]))
             if share > beat:
@@ -138,7 +139,10 @@ class _Tour:
     insertion, as in the travelling salesman's heuristics): between two consecutive
     contours, or before the first or after the last, either way round. Closed contours stay
     out of the order: each is reached and left at its nearest point (a detour of twice its
-    gap), as is an open one whose ends are far from every place in the order."""
+    gap), as is an open one whose ends are far from every place in the order.
+
+    The cost of every candidate at every place is kept, and only the two places a contour
+    makes where it joins are measured (a place's cost does not change otherwise)."""
 
     def __init__(self, pieces):
         self.heads = np.array([np.asarray(p, float)[0] for p in pieces])
@@ -148,53 +152,56 @@ class _Tour:
 
     def reset(self):
         """No contour in the order yet."""
-        self.entry = np.zeros((0, 2))
-        self.exit = np.zeros((0, 2))
+        self.places = []                          # (previous exit, next entry), None at an end
+        self.cost = np.zeros((len(self.heads), 0))   # candidates x (places, either way round)
 
     def insertion(self, near):
         """Per candidate: the jumps it adds, the place in the order (-1: a detour) and
         whether it is taken tail first."""
         detour = np.where(self.closed, 2 * near.gap, near.first + near.last)
-        m = len(self.entry)
-        if m == 0:
+        if not self.places:
             # nothing in the order yet: the line runs on from the group into the candidate
             return np.where(self.closed, detour, np.minimum(near.first, near.last)), \
                 np.zeros(len(detour), int), near.last < near.first
-        # place j comes after contour j - 1 (none for j = 0) and before j (none for j = m)
-        prev = np.vstack([self.exit[:1], self.exit])
-        nxt = np.vstack([self.entry, self.entry[-1:]])
-        has_prev = np.arange(m + 1) > 0
-        has_next = np.arange(m + 1) < m
-        # the jump from contour j - 1 to j that the candidate replaces
-        base = np.where(has_prev & has_next, np.hypot(*(prev - nxt).T), 0.0)
-        flat = np.hstack([_dist(a, prev) * has_prev + _dist(b, nxt) * has_next - base
-                          for a, b in ((self.heads, self.tails), (self.tails, self.heads))])
-        best = np.argmin(flat, axis=1)
-        cost = flat[np.arange(len(detour)), best]
-        flip, slot = best // (m + 1) == 1, best % (m + 1)
+        best = np.argmin(self.cost, axis=1)
+        cost = self.cost[np.arange(len(detour)), best]
+        flip, slot = best % 2 == 1, best // 2
         use = ~self.closed & (cost < detour)
         return np.where(use, cost, detour), np.where(use, slot, -1), flip
 
     def join(self, i, slot, flip):
-        """Contour ``i`` into the order at ``slot`` (none if closed, or a detour)."""
+        """Contour ``i`` into the order at place ``slot`` (none if closed, or a detour)."""
         if self.closed[i] or slot < 0:
             return
         head, tail = (self.tails[i], self.heads[i]) if flip else (self.heads[i], self.tails[i])
-        self.entry = np.insert(self.entry, slot, head, axis=0)
-        self.exit = np.insert(self.exit, slot, tail, axis=0)
+        before, after = self.places[slot] if self.places else (None, None)
+        new = [(before, head), (tail, after)]
+        self.places[slot:slot + 1] = new
+        cols = np.hstack([self._costs(*place) for place in new])
+        self.cost = np.hstack([self.cost[:, :2 * slot], cols, self.cost[:, 2 * slot + 2:]])
 
-
-def _dist(points, places):
-    """Distances (candidates, places) from each of ``points`` to each of ``places``."""
-    return np.hypot(points[:, None, 0] - places[None, :, 0], points[:, None, 1] - places[None, :, 1])
+    def _costs(self, before, after):
+        """Each candidate's jumps at a place, head first and tail first (candidates, 2): to
+        its first end from the exit before, from its last end to the entry after, less the
+        jump between those two that it replaces."""
+        out = np.zeros((len(self.heads), 2))
+        for way, (a, b) in enumerate(((self.heads, self.tails), (self.tails, self.heads))):
+            if before is not None:
+                out[:, way] += np.hypot(*(a - before).T)
+            if after is not None:
+                out[:, way] += np.hypot(*(b - after).T)
+        if before is not None and after is not None:
+            out -= np.hypot(*(before - after))
+        return out
 
 
 class _Distances:
     """Each candidate's distances to the group, lowered as contours join it: to its nearest
-    point (``gap``) and from its two ends, from one query of all the candidates' points
-    against the contour that joined (cheaper than querying each candidate against the
-    whole group again). The contours are pixel chains: every ``step``-th point and the ends
-    are kept, which puts a distance off by at most half a step."""
+    point (``gap``) and from its two ends. A contour's distances to every candidate come
+    from one query of all the candidates' points against it, the first time it joins a
+    group, and are kept for the groups of the other seeds. The contours are pixel chains:
+    every ``step``-th point and the ends are kept, which puts a distance off by at most
+    half a step."""
 
     def __init__(self, pieces, step=3):
         kept = [np.asarray(p, float)[np.unique(np.r_[0:len(p):step, len(p) - 1])]
@@ -203,6 +210,7 @@ class _Distances:
         self.points = np.vstack(kept)
         self.starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
         self.ends = self.starts + sizes - 1
+        self.known = {}
         self.reset()
 
     def reset(self):
@@ -212,7 +220,10 @@ class _Distances:
         self.last = np.full(len(self.starts), np.inf)
 
     def join(self, i):
-        d = cKDTree(self.points[self.starts[i]:self.ends[i] + 1]).query(self.points)[0]
-        np.minimum(self.gap, np.minimum.reduceat(d, self.starts), out=self.gap)
-        np.minimum(self.first, d[self.starts], out=self.first)
-        np.minimum(self.last, d[self.ends], out=self.last)
+        if i not in self.known:
+            d = cKDTree(self.points[self.starts[i]:self.ends[i] + 1]).query(self.points)[0]
+            self.known[i] = (np.minimum.reduceat(d, self.starts), d[self.starts], d[self.ends])
+        gap, first, last = self.known[i]
+        np.minimum(self.gap, gap, out=self.gap)
+        np.minimum(self.first, first, out=self.first)
+        np.minimum(self.last, last, out=self.last)
