@@ -338,7 +338,7 @@ def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = N
 #: A whole photo's group whose puzzle leaves dots out is grown again this much longer, at
 #: most twice: at 1.5 spacings a dot the samples, coffee and rocket got exactly K on 12 of
 #: their 15 easy to hard puzzles, and the motorcycle's expert 292 dots (under its range's
-#: 300); grown again, 15 of 15 and 300
+#: 300); grown again, 15 of 15 (docs/benchmarks.md section 12)
 GROW_AGAIN = 1.5
 
 
@@ -355,8 +355,8 @@ def _carrying(of, subject, k, fewest, grows=True):
     if not grows or not (subject is None or subject.mask.all()):
         return best
     for times in (GROW_AGAIN, GROW_AGAIN ** 2):
-        kept = _keeps(best, fewest)
-        if best.n_dots >= k and kept[0] and kept[2]:
+        unambiguous, _, clear, _ = _keeps(best, fewest)
+        if best.n_dots >= k and unambiguous and clear:
             return best
         pz = of(subject, LINE_PER_DOT * times)
         if _keeps(pz, fewest) > _keeps(best, fewest):
@@ -456,7 +456,7 @@ def _whole_photo(h, w, reason=""):
 #: The whole photo's group of contours (:func:`~dotpuzzle.subject.group.grow_group`) is
 #: grown to at least this many of the template's dot spacings a dot: the dots gather where
 #: the line turns and their numbers need room beside it, so a line of K spacings carried K
-#: dots on 8 of 15 easy to hard whole-photo puzzles (the samples, coffee and rocket), one of
+#: dots on 7 of 15 easy to hard whole-photo puzzles (the samples, coffee and rocket), one of
 #: 1.5 on 12, one of 2 on 14 at more auxiliary (docs/benchmarks.md section 12)
 LINE_PER_DOT = 1.5
 

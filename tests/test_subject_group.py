@@ -4,6 +4,7 @@ import pytest
 
 import dotpuzzle as dp
 from dotpuzzle.api import make, result_json
+from dotpuzzle.puzzle.layout import check_puzzle
 from dotpuzzle.subject.group import grow_group
 
 W, H = 480, 360
@@ -76,6 +77,11 @@ def test_the_whole_photo_keeps_its_jumps_short_and_its_dots(shapes, k):
     assert pz.n_dots == k
     assert st["auxiliary_length"] / st["path_length"] <= 0.10
     assert st["fidelity_p95_mm"] <= 2.0
+    # the line comes back to the disc it left for the squares: its last dot stops short of
+    # its first (it lay on it), and no dot lies on a jump's chord
+    checked = check_puzzle(pz)
+    assert checked["min_dot_gap_mm"] >= 2 * pz.dot_radius_mm + 0.5
+    assert checked["ambiguous"] == 0
     # the group is the left side's: the disc and its squares
     x0, _, x1, _ = pz.picture_mm
     assert np.all((pz.dots[:, 0] - x0) * W / (x1 - x0) < 300)
