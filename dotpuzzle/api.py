@@ -358,7 +358,10 @@ def _carrying(of, subject, k, fewest, grows=True):
         unambiguous, _, clear, _ = _keeps(best, fewest)
         if best.n_dots >= k and unambiguous and clear:
             return best
-        pz = of(subject, LINE_PER_DOT * times)
+        try:
+            pz = of(subject, LINE_PER_DOT * times)
+        except UsageError:          # longer, more jumps than its dots can end: no better
+            break
         if _keeps(pz, fewest) > _keeps(best, fewest):
             best = pz
     if not all(_keeps(best, fewest)[:2]):

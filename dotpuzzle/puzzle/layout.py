@@ -27,7 +27,6 @@ PT_MM = 25.4 / 72.0
 DIGIT_HEIGHT = 0.73      # height of Vera's digits, in ems
 MAX_DOTS = 2000
 DROP_SHARE = 0.3         # at most this share of the dots go to keep numbers off the line
-DROP_FEW = 0.03          # at the least dots, up to this share of dots without room go
 ANEW_ROUNDS = 3          # else so many rounds of fewer dots placed anew, then they go
 MIN_LABEL_PT = 7.0       # the smallest number a template may print (docs/templates.md)
 MIN_DOT_RADIUS_MM = 0.45  # the smallest dot drawn where a line is short for its dots (adult's)
@@ -482,15 +481,21 @@ def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, 
     """Dots (:func:`_shape_dots`) and their numbers (:func:`_fit_labels`); where the numbers
     do not fit even at the smallest type, fewer dots (as many fewer as numbers failed, down to
     ``fewest``) and the numbers placed again, starting at that smallest size. At ``fewest``
-    (or under it, on a line too short for it) the few dots whose numbers find no room go, if
-    that takes few others with it; else fewer dots are placed anew, :data:`ANEW_ROUNDS` times
-    at most."""
+    (or under it, on a line too short for it) the dots whose numbers find no room go; if that
+    takes many others with it, fewer dots are also placed anew (:data:`ANEW_ROUNDS` times at
+    most), and the puzzle with clear numbers and the most dots is kept."""
     fpt = template.label_font_pt
     before = math.inf                # dots of the previous round: a round must take fewer
     anew = 0                         # rounds at or under the floor
+    best = None                      # ((clear, dots), puzzle) of those at the floor
     while True:
-        with t("dots"):
-            shaped = _shape_dots(path, k, line, to_page, g, lift)
+        try:
+            with t("dots"):
+                shaped = _shape_dots(path, k, line, to_page, g, lift)
+        except UsageError:
+            if best is None:
+                raise
+            return best[1]          # fewer dots than the jumps' ends: the floor's drops
         q, idx = shaped[1], shaped[2]
         with t("labels"):
             # numbers keep off the given details as off the line
@@ -498,22 +503,40 @@ def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, 
             boxes, placed, fpt, bad = _fit_labels(q, idx, lay, g, template, seed, printed, fpt)
         unplaced = int((~placed).sum())
         if unplaced == 0 and bad <= 0.02 * len(idx):
-            return (*shaped, boxes, placed, fpt, bad)
+            return _better(best, (*shaped, boxes, placed, fpt, bad))
         floor = len(idx) <= fewest
         anew += floor
         last = len(idx) >= before or anew > ANEW_ROUNDS
-        if last or floor and unplaced <= DROP_FEW * len(idx):
-            # no fewer dots to try, or only a few without room: those dots go (a number is
-            # never printed over another), unless their going takes many others with it
+        if last or floor:
+            # the dots whose numbers found no room go (a number is never printed over
+            # another); kept at once, clear and faithful, unless that took many others along
             dropped = _dropping_unplaced(q, idx, shaped[3], boxes, placed, bad, lay, g, seed,
                                          printed, fpt)
-            if last or len(dropped[0]) >= len(idx) - 2 * unplaced:
-                return (shaped[0], q, *dropped[:4], fpt, dropped[4])
+            best = _better(best, (shaped[0], q, *dropped[:4], fpt, dropped[4]), keyed=True)
+            if last or all(best[0][:2]) and len(dropped[0]) >= len(idx) - 2 * unplaced:
+                return best[1]
         before = len(idx)
         # at the floor or under it (a line too short for it), fewer dots placed anew: a dot
         # dropped can take others with it (drop_dots) and leave chords across the shape
         k = max(10, len(idx) - bad) if floor else \
             max(fewest, min(int(0.9 * len(idx)), len(idx) - bad))
+
+
+#: A puzzle whose chords stray further from the line (p95) has lost its shape: dots dropped
+#: where their numbers found no room left chords across it (the issue's 2 mm at hard)
+FAITHFUL_MM = 2.0
+
+
+def _better(best, puzzle, keyed=False):
+    """Of ``best`` (a ``(key, puzzle)`` pair or None) and ``puzzle`` (a :func:`_shape_puzzle`
+    tuple), the one with clear numbers, then chords within :data:`FAITHFUL_MM` of the line,
+    then more dots: the pair if ``keyed``, else the puzzle."""
+    _, q, idx, jump, *_, bad = puzzle
+    faithful = np.percentile(chord_deviation(q, idx, jump), 95) <= FAITHFUL_MM
+    pair = ((bad <= 0.02 * len(idx), bool(faithful), len(idx)), puzzle)
+    if best is not None and best[0] >= pair[0]:
+        pair = best
+    return pair if keyed else pair[1]
 
 
 def _dropping_unplaced(q, idx, jump, boxes, placed, bad, lay, g: _Geometry, seed, printed,
