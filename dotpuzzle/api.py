@@ -342,6 +342,12 @@ def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = N
 GROW_AGAIN = 1.5
 
 
+#: More dots than this (expert's), and no group of the whole photo's contours kept its
+#: numbers clear on the samples, coffee and rocket: all five took the contours by rank after
+#: three groups were laid out (up to 10 s; docs/benchmarks.md section 12)
+GROUP_MOST_DOTS = 300
+
+
 def _carrying(of, subject, k, fewest, grows=True):
     """``of(subject)``, the puzzle of a subject; for the whole photo, whose group of contours
     is grown to :data:`LINE_PER_DOT` spacings a dot, grown :data:`GROW_AGAIN` times longer
@@ -350,9 +356,17 @@ def _carrying(of, subject, k, fewest, grows=True):
     jumps, so it is only as long as the dots need. Where no group keeps the difficulty
     (:func:`_keeps`), the contours by rank alone are tried too: spread over the photo, they
     leave the numbers more room (the motorcycle's expert: 405 dots, 5 numbers unclear, where
-    its group's 300 had 16). The puzzle that keeps the difficulty best, the first of those."""
+    its group's 300 had 16). The puzzle that keeps the difficulty best, the first of those.
+    Over :data:`GROUP_MOST_DOTS` dots the contours by rank come first, a group only where
+    their jumps are more than their dots can end."""
+    whole = grows and (subject is None or subject.mask.all())
+    if whole and k > GROUP_MOST_DOTS:
+        try:
+            return of(subject, 0.0)
+        except UsageError:
+            pass
     best = of(subject)
-    if not grows or not (subject is None or subject.mask.all()):
+    if not whole:
         return best
     for times in (GROW_AGAIN, GROW_AGAIN ** 2):
         unambiguous, _, clear, _ = _keeps(best, fewest)
