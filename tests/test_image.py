@@ -77,6 +77,42 @@ def test_iterated_fdog_recomputes_only_near_changed_edges_with_the_same_bytes(sa
     tiles = changed_tiles(edges, 11)
     assert 0 < tiles.mean() < 1
 
+
+@pytest.mark.parametrize("flow", ["nearest", "subpixel", "bilinear"])
+@pytest.mark.parametrize("shape", [(90, 130), (5, 9)])
+def test_iterated_fdog_integrates_again_only_where_the_dog_changed_with_the_same_bytes(
+        flow, shape, monkeypatch):
+    # rounds 2 and 3 integrate along the flow only at the pixels whose curve reads an F that
+    # changed; the answer must be the one of integrating anew every round, bit for bit (the
+    # tiny image: its arrays would lie close enough to turn vectorised division scalar)
+    from dotpuzzle.image import fdog
+    marked = []
+    integrate = fdog._integrate
+
+    def spy(f, steps, sigma_m, flow_sampling, sums=None, tiles=None):
+        marked.append(None if tiles is None else tiles.mean())
+        return integrate(f, steps, sigma_m, flow_sampling, sums, tiles)
+
+    rng = np.random.default_rng(4)
+    h, w = shape
+    light = (ndi.gaussian_filter(rng.random(shape), 3) * 400).astype(np.float32)
+    light[h // 3:2 * h // 3, w // 3:2 * w // 3] -= 25
+    tx, ty = edge_tangent_flow(light)
+    monkeypatch.setattr(fdog, "_integrate", spy)
+    edges, hres = fdog_edges(light, tx, ty, sigma_m=2.0, tau=0.5, iterations=3,
+                             flow_sampling=flow)
+    monkeypatch.undo()
+    img, ref = light, None
+    for _ in range(3):
+        ref = fdog_response(img, tx, ty, 1.0, 2.0, 0.99, flow_sampling=flow)
+        img = np.where(ref < math.atanh(0.5 - 1), np.float32(0), light)
+    assert np.array_equal(hres, ref)
+    assert np.array_equal(edges, ref < math.atanh(0.5 - 1))
+    assert marked[0] is None and len(marked) == 3
+    if shape == (90, 130):
+        assert all(0 < m < 1 for m in marked[1:])      # some pixels integrated, some kept
+
+
 def _oblique_step(degrees, dark, bright, shift=0.0, size=112):
     # a step of lightness blurred by 1 px, through the centre at `degrees` from the x axis
     from scipy.special import erf

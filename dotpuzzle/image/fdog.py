@@ -299,8 +299,9 @@ def _flow_step(tx, ty, nxt, y0, y1):
 
 
 @njit(parallel=True, fastmath=True, cache=True, nogil=True)
-def _integrate_along(f, nxt, gauss, out):
-    """H(p) = sum_s G(s) F(c_p(s)) / sum_s G(s) along the flow curve through every pixel p.
+def _integrate_along(f, nxt, gauss, acc, wsum):
+    """The sums of H(p) = sum_s G(s) F(c_p(s)) / sum_s G(s) along the flow curve through every
+    pixel p: the numerator into ``acc``, the denominator into ``wsum`` (see :func:`_divide`).
 
     All curves advance one step at a time together, so every step is a gather that runs in
     parallel, and only the current state of each curve is kept (a table of all the curves'
@@ -308,8 +309,6 @@ def _integrate_along(f, nxt, gauss, out):
     """
     n = f.shape[0]
     steps = gauss.shape[0] - 1
-    acc = np.empty(n, np.float32)
-    wsum = np.empty(n, np.float32)
     cur = np.empty(n, np.int32)
     for p in prange(n):
         acc[p] = gauss[0] * f[p]
@@ -326,7 +325,40 @@ def _integrate_along(f, nxt, gauss, out):
                     acc[p] += g * f[c >> 1]
                     wsum[p] += g
                     cur[p] = -1 if last else nxt[c]
-    for p in prange(n):
+
+
+@njit(fastmath=True, cache=True, nogil=True)
+def _integrate_along_at(f, nxt, gauss, todo, acc, part, cur, i0, i1):
+    """``acc`` of :func:`_integrate_along` anew at the pixels todo[i0:i1] only (``wsum``
+    depends on the flow alone). The same operations on each pixel in the same order, so the
+    same bits: every step is still one loop over the pixels (no sum is reassociated)."""
+    steps = gauss.shape[0] - 1
+    for i in range(i0, i1):
+        part[i] = gauss[0] * f[todo[i]]
+    for way in range(2):
+        for i in range(i0, i1):
+            cur[i] = nxt[2 * todo[i] + way]
+        for s in range(steps):
+            g = gauss[s + 1]
+            last = s == steps - 1
+            for i in range(i0, i1):
+                c = cur[i]
+                if c >= 0:
+                    part[i] += g * f[c >> 1]
+                    cur[i] = -1 if last else nxt[c]
+    for i in range(i0, i1):
+        acc[todo[i]] = part[i]
+
+
+@njit(parallel=True, fastmath=True, cache=True, nogil=True)
+def _divide(acc, wsum, out):
+    """H = acc / wsum for :func:`_integrate_along`'s sums, over the whole image every time.
+
+    With fastmath a vectorised float32 division is a reciprocal estimate refined once, a
+    scalar one exact, so a pixel's bits depend on which part of prange's chunk it falls in:
+    this loop is the one :func:`_integrate_along` ended with, over the same chunks.
+    """
+    for p in prange(acc.shape[0]):
         out[p] = acc[p] / wsum[p]
 
 
@@ -412,38 +444,40 @@ def _trace_flow(tx, ty, idx, frac, y0, y1):
                     rf[x] = np.uint16(np.int32(ax * q + half) + 256 * np.int32(ay * q + half))
 
 
-@njit(parallel=True, fastmath=True, cache=True, nogil=True)
-def _integrate_samples(f, idx, frac, gauss, out):
-    """H as :func:`_integrate_along`, F read bilinearly at the samples of :func:`_trace_flow`."""
+@njit(fastmath=True, cache=True, nogil=True)
+def _integrate_samples(f, idx, frac, gauss, tiles, rows, acc, wsum, i0, i1):
+    """The sums of :func:`_integrate_along`, F read bilinearly at the samples of
+    :func:`_trace_flow`, in the tiles marked in ``tiles`` of the tile rows rows[i0:i1]."""
     h, w = f.shape
     steps = gauss.shape[0] - 1
     inv = np.float32(1.0 / 255.0)
     zero = np.float32(0.0)
     flat = f.ravel()
-    for yp in prange(h):
-        y = np.int64(yp)
-        acc = np.empty(w, np.float32)
-        wsum = np.empty(w, np.float32)
-        for x in range(w):
-            acc[x] = gauss[0] * f[y, x]
-            wsum[x] = gauss[0]
-        for k in range(2 * steps):
-            g = gauss[k % steps + 1]
-            ri = idx[y, k]
-            rf = frac[y, k]
-            for x in range(w):
-                i = ri[x]
-                gk = g if i >= 0 else zero
-                j = i if i >= 0 else 0
-                c = np.int32(rf[x])
-                ax = np.float32(c & 255) * inv
-                ay = np.float32(c >> 8) * inv
-                top = flat[j] + (flat[j + 1] - flat[j]) * ax
-                bot = flat[j + w] + (flat[j + w + 1] - flat[j + w]) * ax
-                acc[x] += gk * (top + (bot - top) * ay)
-                wsum[x] += gk
-        for x in range(w):
-            out[y, x] = acc[x] / wsum[x]
+    for i in range(i0, i1):
+        trow = rows[i]
+        for y in range(trow * TILE, min(h, trow * TILE + TILE)):
+            a = acc[y]
+            ws = wsum[y]
+            for xa, xb in _runs(tiles[trow], w):
+                for x in range(xa, xb):
+                    a[x] = gauss[0] * f[y, x]
+                    ws[x] = gauss[0]
+                # k outside, x inside: each pixel's sum in the order of k, never reassociated
+                for k in range(2 * steps):
+                    g = gauss[k % steps + 1]
+                    ri = idx[y, k]
+                    rf = frac[y, k]
+                    for x in range(xa, xb):
+                        j0 = ri[x]
+                        gk = g if j0 >= 0 else zero
+                        j = j0 if j0 >= 0 else 0
+                        c = np.int32(rf[x])
+                        ax = np.float32(c & 255) * inv
+                        ay = np.float32(c >> 8) * inv
+                        top = flat[j] + (flat[j + 1] - flat[j]) * ax
+                        bot = flat[j + w] + (flat[j + w + 1] - flat[j + w]) * ax
+                        a[x] += gk * (top + (bot - top) * ay)
+                        ws[x] += gk
 
 
 @njit(fastmath=True, cache=True, nogil=True)
@@ -498,30 +532,45 @@ def _trace_flow_rounded(tx, ty, idx, y0, y1):
                     ri[x] = iy * w + ix if a > zero else -1
 
 
-@njit(parallel=True, fastmath=True, cache=True, nogil=True)
-def _integrate_rounded(f, idx, gauss, out):
-    """H as :func:`_integrate_along`, F read at the pixels of :func:`_trace_flow_rounded`."""
+@njit(fastmath=True, cache=True, nogil=True)
+def _integrate_rounded(f, idx, gauss, tiles, rows, acc, wsum, i0, i1):
+    """The sums of :func:`_integrate_along`, F read at the pixels of
+    :func:`_trace_flow_rounded`, in the tiles marked in ``tiles`` of the tile rows rows[i0:i1]."""
     h, w = f.shape
     steps = gauss.shape[0] - 1
     zero = np.float32(0.0)
     flat = f.ravel()
+    for i in range(i0, i1):
+        trow = rows[i]
+        for y in range(trow * TILE, min(h, trow * TILE + TILE)):
+            a = acc[y]
+            ws = wsum[y]
+            for xa, xb in _runs(tiles[trow], w):
+                for x in range(xa, xb):
+                    a[x] = gauss[0] * f[y, x]
+                    ws[x] = gauss[0]
+                for k in range(2 * steps):
+                    g = gauss[k % steps + 1]
+                    ri = idx[y, k]
+                    for x in range(xa, xb):
+                        j = ri[x]
+                        gk = g if j >= 0 else zero
+                        a[x] += gk * flat[j if j >= 0 else 0]
+                        ws[x] += gk
+
+
+@njit(parallel=True, fastmath=True, cache=True, nogil=True)
+def _divide_rows(acc, wsum, out):
+    """H = acc / wsum row by row, for the sums of :func:`_integrate_samples` and
+    :func:`_integrate_rounded`: as :func:`_divide`, the loop their division always was."""
+    h, w = acc.shape
     for yp in prange(h):
         y = np.int64(yp)
-        acc = np.empty(w, np.float32)
-        wsum = np.empty(w, np.float32)
+        a = acc[y]
+        ws = wsum[y]
+        o = out[y]
         for x in range(w):
-            acc[x] = gauss[0] * f[y, x]
-            wsum[x] = gauss[0]
-        for k in range(2 * steps):
-            g = gauss[k % steps + 1]
-            ri = idx[y, k]
-            for x in range(w):
-                i = ri[x]
-                gk = g if i >= 0 else zero
-                acc[x] += gk * flat[i if i >= 0 else 0]
-                wsum[x] += gk
-        for x in range(w):
-            out[y, x] = acc[x] / wsum[x]
+            o[x] = a[x] / ws[x]
 
 
 def _gauss(sigma, r):
@@ -597,7 +646,8 @@ def fdog_response(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, steps=N
     kernel = dog_kernel(sigma_c, rho, truncate)
     if steps is None:
         steps = _flow_table(tx, ty, sigma_m, flow_sampling)
-    return _integrate(dog_across(img, tx, ty, kernel, sampling), steps, sigma_m, flow_sampling)
+    return _integrate(dog_across(img, tx, ty, kernel, sampling), steps, sigma_m,
+                      flow_sampling)[0]
 
 
 def dog_kernel(sigma_c, rho, truncate=3.0):
@@ -608,20 +658,59 @@ def dog_kernel(sigma_c, rho, truncate=3.0):
     return (_gauss(sigma_c, r) - rho * _gauss(sigma_s, r)).astype(np.float32)
 
 
-def _integrate(f, steps, sigma_m, flow_sampling):
-    # H = the Gaussian integration of F along the flow curves (CLD eq. 9)
+def _integrate(f, steps, sigma_m, flow_sampling, sums=None, tiles=None):
+    """H = the Gaussian integration of F along the flow curves (CLD eq. 9), and its sums.
+
+    With ``sums`` (the sums of an earlier call on the same flow) and ``tiles``, the sums are
+    made anew only for the pixels in the marked tiles, the rest kept; H is divided out over
+    the whole image, as it was, so that every pixel has the bits of a whole computation.
+    """
     s = np.arange(_flow_length(sigma_m) + 1, dtype=np.float64)
     gauss = np.exp(-s * s / (2 * sigma_m * sigma_m)).astype(np.float32)
+    if sums is None:
+        sums = _spaced(f.shape), _spaced(f.shape)
+        tiles = None
+    acc, wsum = sums
+    hres = _spaced(f.shape)
     if flow_sampling == "nearest":
-        hres = np.empty(f.size, np.float32)
-        _integrate_along(f.ravel(), steps, gauss, hres)
-        return hres.reshape(f.shape)
-    hres = np.empty_like(f)
+        if tiles is None:
+            _integrate_along(f.ravel(), steps, gauss, acc.ravel(), wsum.ravel())
+        else:
+            todo = np.flatnonzero(_tile_pixels(tiles, f.shape))
+            part = np.empty(todo.size, np.float32)
+            cur = np.empty(todo.size, np.int32)
+            over_rows(_integrate_along_at, todo.size, f.ravel(), steps, gauss, todo,
+                      acc.ravel(), part, cur)
+        _divide(acc.ravel(), wsum.ravel(), hres.ravel())
+        return hres, sums
+    if tiles is None:
+        tiles = np.ones((-(-f.shape[0] // TILE), -(-f.shape[1] // TILE)), bool)
+    rows = _tile_rows(tiles.shape[0])
     if steps[1] is None:
-        _integrate_rounded(f, steps[0], gauss, hres)
+        over_rows(_integrate_rounded, len(rows), f, steps[0], gauss, tiles, rows, acc, wsum)
     else:
-        _integrate_samples(f, steps[0], steps[1], gauss, hres)
-    return hres
+        over_rows(_integrate_samples, len(rows), f, steps[0], steps[1], gauss, tiles, rows,
+                  acc, wsum)
+    _divide_rows(acc, wsum, hres)
+    return hres, sums
+
+
+def _spaced(shape):
+    """An empty float32 array followed by 1 KiB unused.
+
+    A vectorised loop that writes one array while reading another runs only after a check
+    that the two start at least a vector-width times the unroll apart (at most 256 bytes
+    here); if not, it runs scalar, and fastmath's vectorised division rounds differently
+    from a scalar one. A tiny image's arrays can lie that close; spaced, they never do.
+    """
+    n = int(np.prod(shape))
+    return np.empty(n + 256, np.float32)[:n].reshape(shape)
+
+
+def _tile_pixels(tiles, shape):
+    """The pixel mask of the marked tiles."""
+    h, w = shape
+    return np.repeat(np.repeat(tiles, TILE, axis=0), TILE, axis=1)[:h, :w]
 
 
 def fdog_edges(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, tau=0.35, iterations=3,
@@ -648,15 +737,24 @@ def fdog_edges(lightness, tx, ty, sigma_c=1.0, sigma_m=3.0, rho=0.99, tau=0.35, 
     img = base
     edges = np.zeros(img.shape, dtype=bool)
     pasted = edges
-    f = hres = None
+    # a flow curve's samples (and bilinear reads) lie within this of its pixel, per axis
+    flow_reach = _flow_length(sigma_m) + 1
+    f = hres = sums = None
     for _ in range(iterations):
         # a pixel's F reads the image within ``reach`` of it, and a round changes the image
-        # only where the edges pasted back changed: F is computed again only near those
-        # (the same bytes as computing it anew)
-        f = dog_across(img, tx, ty, kernel, sampling) if f is None else dog_across(
-            img, tx, ty, kernel, sampling, out=f, tiles=changed_tiles(edges != pasted, reach))
+        # only where the edges pasted back changed: F is computed again only near those,
+        # and H only where the flow curve reads an F that changed (the same bytes as
+        # computing both anew)
+        if f is None:
+            f = dog_across(img, tx, ty, kernel, sampling)
+            hres, sums = _integrate(f, steps, sigma_m, flow_sampling)
+        else:
+            last = f.copy()
+            dog_across(img, tx, ty, kernel, sampling, out=f,
+                       tiles=changed_tiles(edges != pasted, reach))
+            hres, sums = _integrate(f, steps, sigma_m, flow_sampling, sums,
+                                    changed_tiles(f != last, flow_reach))
         pasted = edges
-        hres = _integrate(f, steps, sigma_m, flow_sampling)
         if mode == "minmax":
             # the other reading of the threshold: H min-max normalised to [0, 1] per image
             lo, hi = float(hres.min()), float(hres.max())
