@@ -298,56 +298,44 @@ def _flow_step(tx, ty, nxt, y0, y1):
                         nxt[2 * p + way] = np.int32(2 * q + (1 if back else 0))
 
 
-@njit(parallel=True, fastmath=True, cache=True, nogil=True)
-def _integrate_along(f, nxt, gauss, acc, wsum):
-    """The sums of H(p) = sum_s G(s) F(c_p(s)) / sum_s G(s) along the flow curve through every
-    pixel p: the numerator into ``acc``, the denominator into ``wsum`` (see :func:`_divide`).
-
-    All curves advance one step at a time together, so every step is a gather that runs in
-    parallel, and only the current state of each curve is kept (a table of all the curves'
-    pixels would be 2 S x H x W and cost more in page faults than in work).
-    """
-    n = f.shape[0]
-    steps = gauss.shape[0] - 1
-    cur = np.empty(n, np.int32)
-    for p in prange(n):
-        acc[p] = gauss[0] * f[p]
-        wsum[p] = gauss[0]
-    for way in range(2):
-        for p in prange(n):
-            cur[p] = nxt[2 * p + way]
-        for s in range(steps):
-            g = gauss[s + 1]
-            last = s == steps - 1
-            for p in prange(n):
-                c = cur[p]
-                if c >= 0:
-                    acc[p] += g * f[c >> 1]
-                    wsum[p] += g
-                    cur[p] = -1 if last else nxt[c]
+BLOCK = 2048
 
 
 @njit(fastmath=True, cache=True, nogil=True)
-def _integrate_along_at(f, nxt, gauss, todo, acc, part, cur, i0, i1):
-    """``acc`` of :func:`_integrate_along` anew at the pixels todo[i0:i1] only (``wsum``
-    depends on the flow alone). The same operations on each pixel in the same order, so the
-    same bits: every step is still one loop over the pixels (no sum is reassociated)."""
+def _integrate_along(f, nxt, gauss, todo, acc, wsum, part, wpart, cur, i0, i1):
+    """The sums of H(p) = sum_s G(s) F(c_p(s)) / sum_s G(s) along the flow curve through the
+    pixels p = todo[i0:i1]: the numerator into ``acc``, the denominator into ``wsum`` (see
+    :func:`_divide`).
+
+    The pixels go in blocks of :data:`BLOCK`; a block's curves advance one step at a time
+    together, so every step is a gather with no dependency between pixels, and only the
+    current state of each curve is kept (a table of all the curves' pixels would be
+    2 S x H x W and cost more in page faults than in work); a block's curves stay near one
+    another, so its state and reads stay in the cache through its steps. Each pixel's sum
+    is made in the order of its steps (one loop per step: nothing to reassociate), so a
+    pixel has the same bits whichever pixels are integrated with it.
+    """
     steps = gauss.shape[0] - 1
-    for i in range(i0, i1):
-        part[i] = gauss[0] * f[todo[i]]
-    for way in range(2):
-        for i in range(i0, i1):
-            cur[i] = nxt[2 * todo[i] + way]
-        for s in range(steps):
-            g = gauss[s + 1]
-            last = s == steps - 1
-            for i in range(i0, i1):
-                c = cur[i]
-                if c >= 0:
-                    part[i] += g * f[c >> 1]
-                    cur[i] = -1 if last else nxt[c]
-    for i in range(i0, i1):
-        acc[todo[i]] = part[i]
+    for b0 in range(i0, i1, BLOCK):
+        b1 = min(i1, b0 + BLOCK)
+        for i in range(b0, b1):
+            part[i] = gauss[0] * f[todo[i]]
+            wpart[i] = gauss[0]
+        for way in range(2):
+            for i in range(b0, b1):
+                cur[i] = nxt[2 * todo[i] + way]
+            for s in range(steps):
+                g = gauss[s + 1]
+                last = s == steps - 1
+                for i in range(b0, b1):
+                    c = cur[i]
+                    if c >= 0:
+                        part[i] += g * f[c >> 1]
+                        wpart[i] += g
+                        cur[i] = -1 if last else nxt[c]
+        for i in range(b0, b1):
+            acc[todo[i]] = part[i]
+            wsum[todo[i]] = wpart[i]
 
 
 @njit(parallel=True, fastmath=True, cache=True, nogil=True)
@@ -355,8 +343,9 @@ def _divide(acc, wsum, out):
     """H = acc / wsum for :func:`_integrate_along`'s sums, over the whole image every time.
 
     With fastmath a vectorised float32 division is a reciprocal estimate refined once, a
-    scalar one exact, so a pixel's bits depend on which part of prange's chunk it falls in:
-    this loop is the one :func:`_integrate_along` ended with, over the same chunks.
+    scalar one exact, so a pixel's bits depend on whether it falls in the vectorised part of
+    prange's chunk: this is the loop that integrating the whole image in parallel always
+    ended with, over the same chunks, so H keeps its bits.
     """
     for p in prange(acc.shape[0]):
         out[p] = acc[p] / wsum[p]
@@ -673,14 +662,12 @@ def _integrate(f, steps, sigma_m, flow_sampling, sums=None, tiles=None):
     acc, wsum = sums
     hres = _spaced(f.shape)
     if flow_sampling == "nearest":
-        if tiles is None:
-            _integrate_along(f.ravel(), steps, gauss, acc.ravel(), wsum.ravel())
-        else:
-            todo = np.flatnonzero(_tile_pixels(tiles, f.shape))
-            part = np.empty(todo.size, np.float32)
-            cur = np.empty(todo.size, np.int32)
-            over_rows(_integrate_along_at, todo.size, f.ravel(), steps, gauss, todo,
-                      acc.ravel(), part, cur)
+        todo = np.arange(f.size) if tiles is None else np.flatnonzero(
+            _tile_pixels(tiles, f.shape))
+        part, wpart = np.empty(todo.size, np.float32), np.empty(todo.size, np.float32)
+        cur = np.empty(todo.size, np.int32)
+        over_rows(_integrate_along, todo.size, f.ravel(), steps, gauss, todo, acc.ravel(),
+                  wsum.ravel(), part, wpart, cur)
         _divide(acc.ravel(), wsum.ravel(), hres.ravel())
         return hres, sums
     if tiles is None:
