@@ -689,10 +689,11 @@ def _integrate(f, steps, sigma_m, flow_sampling, sums=None, tiles=None):
 def _spaced(shape):
     """An empty float32 array followed by 1 KiB unused.
 
-    A vectorised loop that writes one array while reading another runs only after a check
-    that the two start at least a vector-width times the unroll apart (at most 256 bytes
-    here); if not, it runs scalar, and fastmath's vectorised division rounds differently
-    from a scalar one. A tiny image's arrays can lie that close; spaced, they never do.
+    A vectorised loop that writes one array while reading another runs only after LLVM's
+    check that the two start some vectors apart (a few hundred bytes); if not, it runs
+    scalar, and fastmath's vectorised division rounds differently from a scalar one. The
+    arrays of an image of under 64 pixels could lie that close (their H then changed with
+    where numpy put them, found in tests); spaced, they never do.
     """
     n = int(np.prod(shape))
     return np.empty(n + 256, np.float32)[:n].reshape(shape)
