@@ -365,25 +365,27 @@ def _carrying(of, subject, k, fewest, grows=True):
             return of(subject, 0.0)
         except UsageError:
             pass
-    best = of(subject)
     if not whole:
-        return best
+        return of(subject)
+    best = of(subject)
+    kept = _keeps(best, fewest)
     for times in (GROW_AGAIN, GROW_AGAIN ** 2):
-        unambiguous, _, clear, _ = _keeps(best, fewest)
+        unambiguous, _, clear, _ = kept
         if best.n_dots >= k and unambiguous and clear:
             return best
         try:
             pz = of(subject, LINE_PER_DOT * times)
         except UsageError:          # longer, more jumps than its dots can end: no better
             break
-        if _keeps(pz, fewest) > _keeps(best, fewest):
-            best = pz
-    if not all(_keeps(best, fewest)[:2]):
+        key = _keeps(pz, fewest)
+        if key > kept:
+            best, kept = pz, key
+    if not all(kept[:2]):
         try:
             by_rank = of(subject, 0.0)
         except UsageError:          # by rank, more jumps than dots can end: not an option
             return best
-        if _keeps(by_rank, fewest) > _keeps(best, fewest):
+        if _keeps(by_rank, fewest) > kept:
             best = by_rank
     return best
 
@@ -528,6 +530,7 @@ def _walked(chosen: Edges, params: Params, ends, t, share=AUX_SHARE, rounds=8):
     """The graph of ``chosen`` and its walk; while the walk's jumps take over ``share`` of it,
     the contour with the longest jumps (:func:`~dotpuzzle.subject.contours.jump_lengths`,
     never the longest contour) is left out and the walk found again."""
+    from .polyline import length
     from .subject.contours import jump_lengths
 
     # a puzzle's dots cannot retrace a contour (two numbers on one dot): odd vertices are
@@ -539,9 +542,8 @@ def _walked(chosen: Edges, params: Params, ends, t, share=AUX_SHARE, rounds=8):
         st = path.stats
         if st["auxiliary_length"] <= share * st["walk_length"] or round_ == rounds:
             break
-        lengths = [np.hypot(*np.diff(np.asarray(p, float), axis=0).T).sum()
-                   for p in chosen.segments]
-        cost = jump_lengths(chosen.segments, int(np.argmax(lengths)))
+        longest = int(np.argmax([length(p) for p in chosen.segments]))
+        cost = jump_lengths(chosen.segments, longest)
         if len(cost) < 2 or cost.max() <= 0:
             break
         worst = int(np.argmax(cost))

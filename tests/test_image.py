@@ -56,6 +56,16 @@ def test_fdog_finds_the_rim_of_a_disk(disk, mode, tau, sampling, flow):
     assert len(np.unique((ang // 10).astype(int))) == 36
 
 
+def _filtered_anew(light, tx, ty, sigma_c, sigma_m, rounds=3, **options):
+    """Iterated FDoG the slow way: every round filters the pasted image whole (tau 0.5,
+    rho 0.99); the last round's response."""
+    img, ref = light, None
+    for _ in range(rounds):
+        ref = fdog_response(img, tx, ty, sigma_c, sigma_m, 0.99, **options)
+        img = np.where(ref < math.atanh(0.5 - 1), np.float32(0), light)
+    return ref
+
+
 @pytest.mark.parametrize("sampling", ["bilinear", "nearest"])
 def test_iterated_fdog_recomputes_only_near_changed_edges_with_the_same_bytes(sampling):
     # each round of fdog_edges computes the DoG again only in the tiles near the edges that
@@ -66,10 +76,7 @@ def test_iterated_fdog_recomputes_only_near_changed_edges_with_the_same_bytes(sa
     tx, ty = edge_tangent_flow(light)
     edges, hres = fdog_edges(light, tx, ty, sigma_c=1.5, tau=0.5, iterations=3,
                              sampling=sampling)
-    img, ref = light, None
-    for _ in range(3):
-        ref = fdog_response(img, tx, ty, 1.5, 3.0, 0.99, sampling=sampling)
-        img = np.where(ref < math.atanh(0.5 - 1), np.float32(0), light)
+    ref = _filtered_anew(light, tx, ty, 1.5, 3.0, sampling=sampling)
     assert np.array_equal(hres, ref)
     assert np.array_equal(edges, ref < math.atanh(0.5 - 1))
     assert 0.01 < edges.mean() < 0.5                # edges to paste, and tiles left alone
@@ -102,10 +109,7 @@ def test_iterated_fdog_integrates_again_only_where_the_dog_changed_with_the_same
     edges, hres = fdog_edges(light, tx, ty, sigma_m=2.0, tau=0.5, iterations=3,
                              flow_sampling=flow)
     monkeypatch.undo()
-    img, ref = light, None
-    for _ in range(3):
-        ref = fdog_response(img, tx, ty, 1.0, 2.0, 0.99, flow_sampling=flow)
-        img = np.where(ref < math.atanh(0.5 - 1), np.float32(0), light)
+    ref = _filtered_anew(light, tx, ty, 1.0, 2.0, flow_sampling=flow)
     assert np.array_equal(hres, ref)
     assert np.array_equal(edges, ref < math.atanh(0.5 - 1))
     assert marked[0] is None and len(marked) == 3

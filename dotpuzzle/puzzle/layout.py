@@ -7,7 +7,7 @@ dropped and the numbers placed again. Everything is in page millimetres from the
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 from reportlab.pdfbase.pdfmetrics import stringWidth
@@ -275,7 +275,7 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
     path = np.clip(flatten(line_mm, 0.25), frame_mm[:2], frame_mm[2:])
     details_mm = tuple(to_page(np.asarray(d, float)) for d in details)
     if placement == "shape":
-        g = _room_for(g, arclength(path)[-1], k)
+        g = _room_for(g, template, arclength(path)[-1], k)
         path, q, idx, jump, boxes, placed, fpt, unclear = _shape_puzzle(
             path, k, k if fewest is None else min(int(fewest), k), line, to_page, g, lay,
             template, seed, jumps == "lift", details_mm, t)
@@ -310,11 +310,16 @@ class _Geometry:
     marker: float        # radius of the start and end markers
 
     @classmethod
-    def of(cls, template: Template):
-        r, fpt = template.dot_radius_mm, template.label_font_pt
+    def of(cls, template: Template, radius: float | None = None,
+           spacing_pt: float | None = None):
+        """The template's sizes; dots of ``radius`` instead of its own, and consecutive dots
+        kept apart for numbers of ``spacing_pt`` instead of its size, if given."""
+        r = template.dot_radius_mm if radius is None else radius
+        fpt = template.label_font_pt
         label_h = DIGIT_HEIGHT * fpt * PT_MM
-        return cls(r, fpt, label_h, label_h + r + 1.0, max(2 * r + DOT_GAP_MM, 0.6 * label_h),
-                   r + 0.3, 1.9 * r)
+        spaced_h = label_h if spacing_pt is None else DIGIT_HEIGHT * spacing_pt * PT_MM
+        return cls(r, fpt, label_h, label_h + r + 1.0,
+                   max(2 * r + DOT_GAP_MM, 0.6 * spaced_h), r + 0.3, 1.9 * r)
 
 
 #: Between two dots' discs at the least: the contract's 0.5 mm and 2 um more, since the JSON
@@ -322,7 +327,7 @@ class _Geometry:
 DOT_GAP_MM = 0.502
 
 
-def _room_for(g: _Geometry, length_mm: float, k: int) -> _Geometry:
+def _room_for(g: _Geometry, template: Template, length_mm: float, k: int) -> _Geometry:
     """``g`` with dots small enough that a line of ``length_mm`` carries ``k`` of them
     (:data:`DOT_ROOM` least gaps each), as printed puzzles of many dots have them: never
     larger than the template's, never under :data:`MIN_DOT_RADIUS_MM`."""
@@ -331,9 +336,7 @@ def _room_for(g: _Geometry, length_mm: float, k: int) -> _Geometry:
     if r >= g.radius:
         return g
     # as many dots as that want the smallest type too: the numbers' spacing rule follows it
-    small_h = DIGIT_HEIGHT * MIN_LABEL_PT * PT_MM
-    return replace(g, radius=r, min_gap=max(2 * r + DOT_GAP_MM, 0.6 * small_h),
-                   clear=r + 0.3, marker=1.9 * r)
+    return _Geometry.of(template, radius=r, spacing_pt=MIN_LABEL_PT)
 
 
 def _least_gap(g: _Geometry) -> float:
