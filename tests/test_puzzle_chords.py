@@ -199,3 +199,74 @@ def test_drop_offenders_leaves_no_two_dots_too_close_and_keeps_the_ends():
     assert set(kept) <= set(idx) and np.all(np.diff(kept) > 0)
     assert 2 < len(kept) < len(idx)
     assert 1 in kept_tags
+
+
+def _hairpin_and_tail():
+    # out along y = 0, back along y = 2 (the two runs too close for dots facing each other),
+    # then down a free tail of 60 mm where there is room
+    out = np.column_stack([np.linspace(0, 40, 161), np.zeros(161)])
+    back = np.column_stack([np.linspace(40, 10, 121), np.full(121, 2.0)])
+    tail = np.column_stack([np.full(241, 10.0), np.linspace(2, 62, 241)])
+    return np.vstack([out, back[1:], tail[1:]])
+
+
+def test_refill_puts_the_dropped_dots_where_there_is_room_and_keeps_every_rule():
+    from dotpuzzle.puzzle.chords import _offenders, drop_offenders, refill_dots, spread_dots
+    q = _hairpin_and_tail()
+    idx = np.concatenate([np.arange(0, 281, 10), np.arange(300, len(q), 20)])
+    idx[-1] = len(q) - 1
+    k, gap, clear = len(idx), 2.3, 1.0
+    # as _shape_dots has it: spread, the dots that cannot be parted dropped
+    spread, spread_tags = spread_dots(q, idx, gap, clear)
+    kept, tags = drop_offenders(q, spread, gap, spread_tags)
+    assert _offenders(q[kept], gap, clear) == []
+    # and a few more gone from the tail, as if its dots had been dropped too
+    kept, tags = np.delete(kept, [-3, -5, -7]), np.delete(tags, [-3, -5, -7])
+    full, full_tags = refill_dots(q, kept, k, gap, clear, tags)
+    assert len(full) == k and np.all(np.diff(full) > 0)
+    assert set(kept) <= set(full) and full[0] == idx[0] and full[-1] == idx[-1]
+    assert not np.any(full_tags[~np.isin(full, kept)])
+    assert _offenders(q[full], gap, clear) == []
+    # asked for more than the line has room for: as many as fit, the rules still kept
+    more, _ = refill_dots(q, kept, 10 ** 4, gap, clear)
+    assert k < len(more) < 10 ** 4 and _offenders(q[more], gap, clear) == []
+
+
+def test_trim_takes_out_the_dots_least_needed_and_keeps_ends_and_jumps():
+    from dotpuzzle.puzzle.chords import trim_dots
+    square = dense([[0, 0], [100, 0], [100, 100], [0, 100]], per_side=400)
+    idx = np.arange(0, len(square), 40)
+    idx[-1] = len(square) - 1
+    corners = [0, 400, 800, 1200]
+    assert set(corners) <= set(idx)
+    tags = np.zeros(len(idx), np.int64)
+    tags[3] = 1
+    cut, cut_tags = trim_dots(square, idx, 6, 1.0, tags)
+    # down to the ends, the two corners, and the jump's two dots (the one it reaches, tagged,
+    # and the one before it): dots along a side cost nothing
+    assert list(cut) == [0, idx[2], idx[3], 400, 800, 1200]
+    assert cut_tags[list(cut).index(idx[3])] == 1
+    assert len(trim_dots(square, idx, len(idx) + 3, 1.0)[0]) == len(idx)
+
+
+def test_dots_shrink_where_two_runs_of_the_line_are_too_close_for_them():
+    # a hairpin: 60 mm out along y = 0 and back along y = 1.6. At the classroom's 0.9 mm dots
+    # (2.3 mm apart) the two runs' dots cannot face each other, so 40 do not fit; at 0.45 mm
+    # (1.4 mm apart) they do. A straight line as long keeps the template's dots.
+    from types import SimpleNamespace
+    from dotpuzzle.puzzle.layout import MIN_DOT_RADIUS_MM, _Geometry, _sized
+    from dotpuzzle.puzzle.template import load_template
+    tpl = load_template("classroom")
+    g = _Geometry.of(tpl)
+    out = np.column_stack([np.linspace(0, 60, 241), np.zeros(241)])
+    back = np.column_stack([np.linspace(60, 0, 241), np.full(241, 1.6)])
+    hairpin = np.vstack([out, back[1:]])
+    line, same = SimpleNamespace(jumps=()), (lambda xy: xy)
+    small, (_, q, idx, _) = _sized(hairpin, 40, line, same, g, tpl, False)
+    assert MIN_DOT_RADIUS_MM <= small.radius < g.radius and len(idx) == 40
+    xy = q[idx]
+    d = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1))
+    assert d[np.triu_indices(len(xy), 1)].min() >= 2 * small.radius + 0.5
+    straight = np.column_stack([np.linspace(0, 120, 481), np.zeros(481)])
+    kept, (_, _, idx, _) = _sized(straight, 40, line, same, g, tpl, False)
+    assert kept == g and len(idx) == 40

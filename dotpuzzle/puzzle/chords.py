@@ -294,8 +294,72 @@ def _reseat(q, idx, tags, pair, gap, clear):
     return idx, tags
 
 
+def refill_dots(q, idx, k, gap, clear, tags=None):
+    """``idx`` with dots added, up to ``k``, each where the chords stray furthest from the line
+    and a dot keeps every rule (``gap`` from every dot, ``clear`` of every chord it is not
+    on): what :func:`drop_offenders` took from where the line passes a place twice goes
+    where the line has room (the penguin's hard puzzle: 134 -> 150 dots).
+
+    Returns
+    -------
+    idx, tags : ndarray of int
+        Tags 0 for the added dots.
+    """
+    idx = np.array(idx, np.int64)
+    tags = np.zeros(len(idx), np.int64) if tags is None else np.array(tags, np.int64)
+    while len(idx) < k:
+        dev, at, gaps = _gap_peaks(q, idx, tags)
+        # the peak of a gap on a gentle curve lies near one of its dots: the gap's middle
+        # along the line is a spot too, as far as can be from both
+        mid = (idx[gaps] + idx[gaps + 1]) // 2
+        at, gaps, dev = np.concatenate([at, mid]), np.concatenate([gaps, gaps]), \
+            np.concatenate([dev, dev])
+        order = np.lexsort((-gaps, -at, -dev))
+        i = _first_fit(q[at[order]], gaps[order], q[idx], gap, clear)
+        if i < 0:
+            break
+        c, g = at[order[i]], gaps[order[i]]
+        idx, tags = np.insert(idx, g + 1, c), np.insert(tags, g + 1, 0)
+    return idx, tags
+
+
+def trim_dots(q, idx, k, clear, tags=None):
+    """``idx`` with dots taken out, down to ``k``: each time the one whose two chords the
+    line follows best as one (the least deviation from the chord that replaces them), never
+    a line's end or a jump's dot, and only where that chord passes no other dot within
+    ``clear`` (the order stays unambiguous).
+
+    Returns
+    -------
+    idx, tags : ndarray of int
+    """
+    idx = np.array(idx, np.int64)
+    tags = np.zeros(len(idx), np.int64) if tags is None else np.array(tags, np.int64)
+    while len(idx) > k:
+        xy = q[idx]
+        cost = np.full(len(idx), np.inf)
+        for j in range(1, len(idx) - 1):
+            if not tags[j] and not tags[j + 1] > 0:
+                cost[j] = _to_segment(q[idx[j - 1]:idx[j + 1] + 1], xy[j - 1], xy[j + 1]).max()
+        for j in np.argsort(cost, kind="stable"):
+            if not np.isfinite(cost[j]):
+                return idx, tags
+            near = _to_segment(xy, xy[j - 1], xy[j + 1])
+            near[j - 1:j + 2] = np.inf
+            if near.min() >= clear:
+                idx, tags = np.delete(idx, j), np.delete(tags, j)
+                break
+        else:
+            break
+    return idx, tags
+
+
 def _reseated(q, idx, tags, out, gap, clear):
-    rest, rest_tags = np.delete(idx, out), np.delete(tags, out)
+    return _inserted(q, np.delete(idx, out), np.delete(tags, out), gap, clear)
+
+
+def _inserted(q, rest, rest_tags, gap, clear):
+    """A dot added where the chords stray furthest and it keeps the rules, or None."""
     dev, at, gaps = _gap_peaks(q, rest, rest_tags)
     # furthest first; ties by the later point, then the later gap
     order = np.lexsort((-gaps, -at, -dev))

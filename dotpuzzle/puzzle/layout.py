@@ -13,7 +13,8 @@ import numpy as np
 from reportlab.pdfbase.pdfmetrics import stringWidth
 
 from ..drawing.curves import flatten
-from .chords import chord_deviation, drop_offenders, optimal_dots, spread_dots
+from .chords import (chord_deviation, drop_offenders, optimal_dots, refill_dots, spread_dots,
+                     trim_dots)
 from .dots import place_dots
 from ..errors import UsageError
 from ..drawing.fonts import BOLD, REGULAR, register_fonts
@@ -276,9 +277,11 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
     details_mm = tuple(to_page(np.asarray(d, float)) for d in details)
     if placement == "shape":
         g = _room_for(g, template, arclength(path)[-1], k)
+        with t("dots"):
+            g, first = _sized(path, k, line, to_page, g, template, jumps == "lift")
         path, q, idx, jump, boxes, placed, fpt, unclear = _shape_puzzle(
             path, k, k if fewest is None else min(int(fewest), k), line, to_page, g, lay,
-            template, seed, jumps == "lift", details_mm, t)
+            template, seed, jumps == "lift", details_mm, t, first)
     else:
         with t("dots"):
             feats = to_page(np.array([[fx, fy] for _, fx, fy in line.features]).reshape(-1, 2))
@@ -339,6 +342,26 @@ def _room_for(g: _Geometry, template: Template, length_mm: float, k: int) -> _Ge
     return _Geometry.of(template, radius=r, spacing_pt=MIN_LABEL_PT)
 
 
+def _sized(path, k, line: Line, to_page, g: _Geometry, template: Template, lift: bool):
+    """``g`` with dots smaller (down to :data:`MIN_DOT_RADIUS_MM`) while the line carries
+    fewer than ``k`` of them at its size (:func:`_room_for` guesses from the length alone; a
+    line that turns tightly or passes a place twice carries fewer), and the dots of the size
+    kept: the one that carries the most, the larger of two that carry as many."""
+    best = None
+    while True:
+        try:
+            shaped = _shape_dots(path, k, line, to_page, g, lift)
+            if best is None or len(shaped[2]) > len(best[1][2]):
+                best = (g, shaped)
+        except UsageError:
+            if g.radius <= MIN_DOT_RADIUS_MM and best is None:
+                raise
+        if best is not None and len(best[1][2]) >= k or g.radius <= MIN_DOT_RADIUS_MM:
+            return best
+        r = max(MIN_DOT_RADIUS_MM, round(0.85 * g.radius, 2))
+        g = _Geometry.of(template, radius=r, spacing_pt=MIN_LABEL_PT)
+
+
 def _least_gap(g: _Geometry) -> float:
     """The least distance between two dots' centres, 2 r + :data:`DOT_GAP_MM`."""
     return 2 * g.radius + DOT_GAP_MM
@@ -359,22 +382,48 @@ def _picture_mm(to_page, to_source, source_size, line):
 
 
 def _shape_dots(path, k, line: Line, to_page, g: _Geometry, lift: bool):
-    """Exactly ``k`` dots by :func:`.chords.optimal_dots`.
+    """Exactly ``k`` dots by :func:`.chords.optimal_dots`, as far as the line has room.
 
     Each jump (an auxiliary connection between contours) becomes one straight chord between
     two dots on the contours it joins: it is a connection, not shape, so no dot goes on it.
+    Where the line passes a place twice, dots of the two passes that cannot be parted go
+    (:func:`.chords.drop_offenders`); so many more are asked of the programme again
+    (:data:`MORE_ROUNDS` times at most), and the rest go where the chords stray furthest.
 
     Returns the puzzle's line (jumps straight), that line resampled with the dots among its
     points, the dots' indices into it, and which dots a jump reaches (marked when ``lift``).
     """
     path, spans = _straight_jumps(path, line, to_page, g.min_gap, 2 * g.marker + g.radius + 0.5)
     forced = sorted({i for span in spans for i in span})
-    k = max(int(k), len(forced) + 2)
+    want = ask = max(int(k), len(forced) + 2)
+    best = None
+    for _ in range(MORE_ROUNDS + 1):
+        k, gap, at = _optimal_at(path, ask, spans, forced, g)
+        q, idx, tags = _parted(path, at, spans, gap, g, want)
+        if len(idx) > want:                  # more asked than went: the least needed go
+            idx, tags = trim_dots(q, idx, want, g.clear, tags)
+        if best is None or len(idx) > len(best[1]):
+            best = (q, idx, tags)
+        if len(idx) >= want or k < ask:      # all there, or the line carries no more
+            break
+        ask += want - len(idx)
+    q, idx, tags = best
+    jump = (tags > 0) if lift else np.zeros(len(idx), bool)
+    return path, q, idx, jump
+
+
+#: Rounds of more dots asked of the programme where dots of two passes had to go
+MORE_ROUNDS = 2
+
+
+def _optimal_at(path, k, spans, forced, g: _Geometry):
+    """:func:`.chords.optimal_dots` for ``k`` dots, the preferred gap first; where the line
+    is too short, closer dots (never nearer than the contract's), then fewer. Returns the k
+    and the gap it took and the dots' arc positions."""
     gap = g.min_gap
     while True:
         try:
-            _, at = optimal_dots(path, k, gap, forced=forced, bare=spans)
-            break
+            return k, gap, optimal_dots(path, k, gap, forced=forced, bare=spans)[1]
         except ValueError:
             if gap > _least_gap(g):
                 # a short line: dots closer together, never nearer than the contract's
@@ -389,6 +438,12 @@ def _shape_dots(path, k, line: Line, to_page, g: _Geometry, lift: bool):
                                  f"subject", param="dots") from None
             else:
                 raise
+
+
+def _parted(path, at, spans, gap, g: _Geometry, want):
+    """The dots at arc positions ``at`` on ``path`` resampled, spread apart, the dots that
+    cannot be parted dropped, and dots added up to ``want`` where there is room. Returns the
+    resampled line, the dots' indices into it and their jump tags."""
     q, s = resample(path, 0.25)
     marks = np.unique(np.concatenate([s, at]))
     q = np.column_stack([np.interp(marks, s, q[:, 0]), np.interp(marks, s, q[:, 1])])
@@ -398,10 +453,11 @@ def _shape_dots(path, k, line: Line, to_page, g: _Geometry, lift: bool):
     tags = np.zeros(len(at), np.int64)
     tags[[where[round(float(s_path[a]), 6)] for a, _ in spans]] = -1
     tags[[where[round(float(s_path[b]), 6)] for _, b in spans]] = 1
-    idx, tags = spread_dots(q, idx, max(_least_gap(g), min(gap, g.min_gap)), g.clear, tags)
+    spread = max(_least_gap(g), min(gap, g.min_gap))
+    idx, tags = spread_dots(q, idx, spread, g.clear, tags)
     idx, tags = drop_offenders(q, idx, _least_gap(g), tags)
-    jump = (tags > 0) if lift else np.zeros(len(idx), bool)
-    return path, q, idx, jump
+    idx, tags = refill_dots(q, idx, want, spread, g.clear, tags)
+    return q, idx, tags
 
 
 def _straight_jumps(path, line: Line, to_page, shortest, loop_gap):
@@ -480,13 +536,16 @@ def _stats(k, q, idx, jump, placed, scale, unclear):
             "scale_mm_per_px": round(float(scale), 5)}
 
 
-def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, details_mm, t):
+def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, details_mm, t,
+                  first=None):
     """Dots (:func:`_shape_dots`) and their numbers (:func:`_fit_labels`); where the numbers
     do not fit even at the smallest type, fewer dots (as many fewer as numbers failed, down to
-    ``fewest``) and the numbers placed again, starting at that smallest size. At ``fewest``
-    (or under it, on a line too short for it) the dots whose numbers find no room go; if that
-    takes many others with it, fewer dots are also placed anew (:data:`ANEW_ROUNDS` times at
-    most), and the puzzle with clear numbers and the most dots is kept."""
+    ``fewest``) and the numbers placed again, starting at that smallest size. Where that
+    leaves at least ``fewest`` (and always at ``fewest``, or under it on a line too short for
+    it) the dots whose numbers find no room go; if that takes many others with it, fewer dots
+    are also placed anew (:data:`ANEW_ROUNDS` times at most under ``fewest``), and the puzzle
+    with clear numbers and the most dots is kept. ``first``: the first
+    round's dots, if already shaped."""
     fpt = template.label_font_pt
     before = math.inf                # dots of the previous round: a round must take fewer
     anew = 0                         # rounds at or under the floor
@@ -494,7 +553,9 @@ def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, 
     while True:
         try:
             with t("dots"):
-                shaped = _shape_dots(path, k, line, to_page, g, lift)
+                shaped = _shape_dots(path, k, line, to_page, g, lift) if first is None \
+                    else first
+            first = None
         except UsageError:
             if best is None:
                 raise
@@ -510,14 +571,20 @@ def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, 
         floor = len(idx) <= fewest
         anew += floor
         last = len(idx) >= before or anew > ANEW_ROUNDS
-        if last or floor:
+        if last or floor or len(idx) - 2 * unplaced >= fewest:
             # the dots whose numbers found no room go (a number is never printed over
             # another); kept at once, clear and faithful, unless that took many others along
+            # or left fewer than the range's least: fewer dots placed anew would carry fewer
             dropped = _dropping_unplaced(q, idx, shaped[3], boxes, placed, bad, lay, g, seed,
                                          printed, fpt)
-            best = _better(best, (shaped[0], q, *dropped[:4], fpt, dropped[4]), keyed=True)
-            if last or all(best[0][:2]) and len(dropped[0]) >= len(idx) - 2 * unplaced:
-                return best[1]
+            kept = len(dropped[0])
+            # over the floor, only a clear drop is worth keeping: fewer dots placed anew
+            # will be clearer
+            if last or floor or dropped[4] <= 0.02 * kept:
+                best = _better(best, (shaped[0], q, *dropped[:4], fpt, dropped[4]), keyed=True)
+                if last or all(best[0][:2]) and kept >= len(idx) - 2 * unplaced and \
+                        (floor or kept >= fewest):
+                    return best[1]
         before = len(idx)
         # at the floor or under it (a line too short for it), fewer dots placed anew: a dot
         # dropped can take others with it (drop_dots) and leave chords across the shape
