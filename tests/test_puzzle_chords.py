@@ -222,10 +222,16 @@ def test_refill_puts_the_dropped_dots_where_there_is_room_and_keeps_every_rule()
     assert _offenders(q[kept], gap, clear) == []
     # and a few more gone from the tail, as if its dots had been dropped too
     kept, tags = np.delete(kept, [-3, -5, -7]), np.delete(tags, [-3, -5, -7])
+    # the widest gap left is a jump (the dot before it leaves, the one after it is reached):
+    # no dot goes inside it
+    jump = int(np.argmax(np.diff(kept)))
+    tags[jump], tags[jump + 1] = -1, 1
     full, full_tags = refill_dots(q, kept, k, gap, clear, tags)
     assert len(full) == k and np.all(np.diff(full) > 0)
     assert set(kept) <= set(full) and full[0] == idx[0] and full[-1] == idx[-1]
     assert not np.any(full_tags[~np.isin(full, kept)])
+    assert np.array_equal(full_tags[np.isin(full, kept)], tags)
+    assert not np.any((full > kept[jump]) & (full < kept[jump + 1]))
     assert _offenders(q[full], gap, clear) == []
     # asked for more than the line has room for: as many as fit, the rules still kept
     more, _ = refill_dots(q, kept, 10 ** 4, gap, clear)
@@ -240,13 +246,26 @@ def test_trim_takes_out_the_dots_least_needed_and_keeps_ends_and_jumps():
     corners = [0, 400, 800, 1200]
     assert set(corners) <= set(idx)
     tags = np.zeros(len(idx), np.int64)
-    tags[3] = 1
+    tags[2], tags[3] = -1, 1                    # a jump from dot 2 to dot 3
     cut, cut_tags = trim_dots(square, idx, 6, 1.0, tags)
-    # down to the ends, the two corners, and the jump's two dots (the one it reaches, tagged,
-    # and the one before it): dots along a side cost nothing
+    # down to the ends, the two corners, and the jump's two dots: dots along a side cost
+    # nothing
     assert list(cut) == [0, idx[2], idx[3], 400, 800, 1200]
-    assert cut_tags[list(cut).index(idx[3])] == 1
+    assert list(cut_tags) == [0, -1, 1, 0, 0, 0]
     assert len(trim_dots(square, idx, len(idx) + 3, 1.0)[0]) == len(idx)
+
+
+def test_trim_keeps_a_dot_whose_chords_keep_another_dot_clear():
+    from dotpuzzle.puzzle.chords import trim_dots
+    # a shallow V (its dot 1 mm off the straight) on the way out; the line comes back to end
+    # 0.3 mm above the V's straight: dropping the V's dot, the cheapest of the dots not on a
+    # straight stretch, would put its chord 0.3 mm from the last dot
+    v = dense([[0, 0], [5, 0], [10, -1], [15, 0], [20, 0], [20, 5], [10, 5], [10, 0.3]], 40)
+    idx = np.arange(0, len(v), 40)
+    cut, _ = trim_dots(v, idx, len(idx) - 3, 1.0)
+    assert len(cut) == len(idx) - 3
+    assert 80 in cut                           # the V's dot stays
+    assert 40 not in cut and 120 not in cut    # its neighbours, cheaper, go
 
 
 def test_dots_shrink_where_two_runs_of_the_line_are_too_close_for_them():
@@ -254,7 +273,7 @@ def test_dots_shrink_where_two_runs_of_the_line_are_too_close_for_them():
     # (2.3 mm apart) the two runs' dots cannot face each other, so 40 do not fit; at 0.45 mm
     # (1.4 mm apart) they do. A straight line as long keeps the template's dots.
     from types import SimpleNamespace
-    from dotpuzzle.puzzle.layout import MIN_DOT_RADIUS_MM, _Geometry, _sized
+    from dotpuzzle.puzzle.layout import DOT_GAP_MM, MIN_DOT_RADIUS_MM, _Geometry, _sized
     from dotpuzzle.puzzle.template import load_template
     tpl = load_template("classroom")
     g = _Geometry.of(tpl)
@@ -266,7 +285,15 @@ def test_dots_shrink_where_two_runs_of_the_line_are_too_close_for_them():
     assert MIN_DOT_RADIUS_MM <= small.radius < g.radius and len(idx) == 40
     xy = q[idx]
     d = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1))
-    assert d[np.triu_indices(len(xy), 1)].min() >= 2 * small.radius + 0.5
+    assert d[np.triu_indices(len(xy), 1)].min() >= 2 * small.radius + DOT_GAP_MM
     straight = np.column_stack([np.linspace(0, 120, 481), np.zeros(481)])
     kept, (_, _, idx, _) = _sized(straight, 40, line, same, g, tpl, False)
     assert kept == g and len(idx) == 40
+    # the hairpin with a free tail of 100 mm: the dots its two runs cannot carry go on the
+    # tail, at the template's size
+    tail = np.column_stack([np.zeros(400), np.linspace(1.85, 101.6, 400)])
+    kept, (_, q, idx, _) = _sized(np.vstack([hairpin, tail]), 60, line, same, g, tpl, False)
+    assert kept == g and len(idx) == 60
+    xy = q[idx]
+    d = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1))
+    assert d[np.triu_indices(len(xy), 1)].min() >= 2 * g.radius + DOT_GAP_MM

@@ -296,14 +296,27 @@ def _reseat(q, idx, tags, pair, gap, clear):
 
 def refill_dots(q, idx, k, gap, clear, tags=None):
     """``idx`` with dots added, up to ``k``, each where the chords stray furthest from the line
-    and a dot keeps every rule (``gap`` from every dot, ``clear`` of every chord it is not
-    on): what :func:`drop_offenders` took from where the line passes a place twice goes
-    where the line has room (the penguin's hard puzzle: 134 -> 150 dots).
+    and a dot keeps every rule: what :func:`drop_offenders` took from where the line passes a
+    place twice goes where the line has room (the clownfish's hard puzzle: 135 -> 150 dots).
+
+    Parameters
+    ----------
+    q : ndarray, shape (n, 2)
+        The line, densely sampled.
+    idx : ndarray of int
+        Dot indices into ``q``, increasing.
+    k : int
+        The dots wanted.
+    gap, clear : float
+        An added dot lies at least ``gap`` from every dot, at least ``clear`` from every chord
+        it is not on, and its two chords pass no other dot within ``clear``.
+    tags : ndarray of int, optional
+        The dots' jump tags, as :func:`spread_dots` takes them: no dot goes inside a jump.
 
     Returns
     -------
     idx, tags : ndarray of int
-        Tags 0 for the added dots.
+        As many dots as found room, at most ``k``; tags 0 for the added ones.
     """
     idx = np.array(idx, np.int64)
     tags = np.zeros(len(idx), np.int64) if tags is None else np.array(tags, np.int64)
@@ -312,8 +325,7 @@ def refill_dots(q, idx, k, gap, clear, tags=None):
         # the peak of a gap on a gentle curve lies near one of its dots: the gap's middle
         # along the line is a spot too, as far as can be from both
         mid = (idx[gaps] + idx[gaps + 1]) // 2
-        at, gaps, dev = np.concatenate([at, mid]), np.concatenate([gaps, gaps]), \
-            np.concatenate([dev, dev])
+        at, gaps, dev = np.r_[at, mid], np.r_[gaps, gaps], np.r_[dev, dev]
         order = np.lexsort((-gaps, -at, -dev))
         i = _first_fit(q[at[order]], gaps[order], q[idx], gap, clear)
         if i < 0:
@@ -324,34 +336,56 @@ def refill_dots(q, idx, k, gap, clear, tags=None):
 
 
 def trim_dots(q, idx, k, clear, tags=None):
-    """``idx`` with dots taken out, down to ``k``: each time the one whose two chords the
-    line follows best as one (the least deviation from the chord that replaces them), never
-    a line's end or a jump's dot, and only where that chord passes no other dot within
-    ``clear`` (the order stays unambiguous).
+    """``idx`` with dots taken out, down to ``k``: each time the one whose two chords the line
+    follows best as one.
+
+    Parameters
+    ----------
+    q : ndarray, shape (n, 2)
+        The line, densely sampled.
+    idx : ndarray of int
+        Dot indices into ``q``, increasing.
+    k : int
+        The dots wanted.
+    clear : float
+        A dot goes only where the chord that replaces its two passes no other dot within
+        ``clear`` (the order stays unambiguous).
+    tags : ndarray of int, optional
+        The dots' jump tags: a jump's two dots and a line's ends never go.
 
     Returns
     -------
     idx, tags : ndarray of int
+        At least ``k`` dots: fewer cannot be had where every dot left is needed.
     """
     idx = np.array(idx, np.int64)
     tags = np.zeros(len(idx), np.int64) if tags is None else np.array(tags, np.int64)
+    cost = np.array([_skip_cost(q, idx, tags, j) for j in range(len(idx))])
     while len(idx) > k:
         xy = q[idx]
-        cost = np.full(len(idx), np.inf)
-        for j in range(1, len(idx) - 1):
-            if not tags[j] and not tags[j + 1] > 0:
-                cost[j] = _to_segment(q[idx[j - 1]:idx[j + 1] + 1], xy[j - 1], xy[j + 1]).max()
         for j in np.argsort(cost, kind="stable"):
             if not np.isfinite(cost[j]):
                 return idx, tags
             near = _to_segment(xy, xy[j - 1], xy[j + 1])
             near[j - 1:j + 2] = np.inf
             if near.min() >= clear:
-                idx, tags = np.delete(idx, j), np.delete(tags, j)
                 break
         else:
-            break
+            return idx, tags
+        idx, tags, cost = np.delete(idx, j), np.delete(tags, j), np.delete(cost, j)
+        # only the two chords beside the one taken out changed
+        cost[j - 1], cost[j] = _skip_cost(q, idx, tags, j - 1), _skip_cost(q, idx, tags, j)
     return idx, tags
+
+
+def _skip_cost(q, idx, tags, j):
+    """How far the line strays from the chord that would replace dot j's two; inf for a
+    line's end and a jump's two dots (tag 1 the one it reaches, -1 the one it leaves; a
+    neighbour's tag is read too, in case a tag was lost with a dropped dot)."""
+    if j <= 0 or j >= len(idx) - 1 or tags[j] or tags[j + 1] > 0 or tags[j - 1] < 0:
+        return np.inf
+    a, b = idx[j - 1], idx[j + 1]
+    return float(_to_segment(q[a:b + 1], q[a], q[b]).max())
 
 
 def _reseated(q, idx, tags, out, gap, clear):

@@ -343,10 +343,17 @@ def _room_for(g: _Geometry, template: Template, length_mm: float, k: int) -> _Ge
 
 
 def _sized(path, k, line: Line, to_page, g: _Geometry, template: Template, lift: bool):
-    """``g`` with dots smaller (down to :data:`MIN_DOT_RADIUS_MM`) while the line carries
-    fewer than ``k`` of them at its size (:func:`_room_for` guesses from the length alone; a
-    line that turns tightly or passes a place twice carries fewer), and the dots of the size
-    kept: the one that carries the most, the larger of two that carry as many."""
+    """``g`` with dots smaller (15% a step, down to :data:`MIN_DOT_RADIUS_MM`) while the line
+    carries fewer than ``k`` of them at its size: :func:`_room_for` guesses from the length
+    alone, and a line that turns tightly or passes a place twice carries fewer.
+
+    Returns
+    -------
+    g : _Geometry
+        The size that carries the most dots, the larger of two that carry as many.
+    shaped : tuple
+        Its :func:`_shape_dots`.
+    """
     best = None
     while True:
         try:
@@ -398,13 +405,14 @@ def _shape_dots(path, k, line: Line, to_page, g: _Geometry, lift: bool):
     want = ask = max(int(k), len(forced) + 2)
     best = None
     for _ in range(MORE_ROUNDS + 1):
-        k, gap, at = _optimal_at(path, ask, spans, forced, g)
+        took, gap, at = _optimal_at(path, ask, spans, forced, g)
         q, idx, tags = _parted(path, at, spans, gap, g, want)
         if len(idx) > want:                  # more asked than went: the least needed go
             idx, tags = trim_dots(q, idx, want, g.clear, tags)
-        if best is None or len(idx) > len(best[1]):
-            best = (q, idx, tags)
-        if len(idx) >= want or k < ask:      # all there, or the line carries no more
+        if best is not None and len(idx) <= len(best[1]):
+            break                            # asking more crowded the two runs more
+        best = (q, idx, tags)
+        if len(idx) >= want or took < ask:   # all there, or the line carries no more
             break
         ask += want - len(idx)
     q, idx, tags = best
@@ -543,9 +551,9 @@ def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, 
     ``fewest``) and the numbers placed again, starting at that smallest size. Where that
     leaves at least ``fewest`` (and always at ``fewest``, or under it on a line too short for
     it) the dots whose numbers find no room go; if that takes many others with it, fewer dots
-    are also placed anew (:data:`ANEW_ROUNDS` times at most under ``fewest``), and the puzzle
-    with clear numbers and the most dots is kept. ``first``: the first
-    round's dots, if already shaped."""
+    are also placed anew (:data:`ANEW_ROUNDS` times at most at ``fewest`` or under), and the
+    puzzle with clear numbers and the most dots is kept. ``first``: the first round's dots,
+    if already shaped."""
     fpt = template.label_font_pt
     before = math.inf                # dots of the previous round: a round must take fewer
     anew = 0                         # rounds at or under the floor
@@ -553,8 +561,8 @@ def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, 
     while True:
         try:
             with t("dots"):
-                shaped = _shape_dots(path, k, line, to_page, g, lift) if first is None \
-                    else first
+                shaped = first if first is not None else \
+                    _shape_dots(path, k, line, to_page, g, lift)
             first = None
         except UsageError:
             if best is None:
@@ -574,7 +582,8 @@ def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, 
         if last or floor or len(idx) - 2 * unplaced >= fewest:
             # the dots whose numbers found no room go (a number is never printed over
             # another); kept at once, clear and faithful, unless that took many others along
-            # or left fewer than the range's least: fewer dots placed anew would carry fewer
+            # or left fewer than the range's least. A drop keeps the dots that fit; the next
+            # round's fewer dots placed anew are better placed but fewer, so the best of both
             dropped = _dropping_unplaced(q, idx, shaped[3], boxes, placed, bad, lay, g, seed,
                                          printed, fpt)
             kept = len(dropped[0])
