@@ -222,6 +222,8 @@ def test_more_jumps_than_dots_can_end_is_a_usage_error_and_no_fallback_breaks_on
     _, pz = make(SAMPLES / "chelsea.jpg", difficulty="expert", template="adult", subject="all")
     assert pz.n_dots >= 300
     # auto's subject is small for expert; it keeps its puzzle (this was an internal error
-    # while the whole photo tried in its place could not be laid out)
+    # while the whole photo tried in its place could not be laid out), in the range: at 324
+    # dots two numbers find no room, and their dots go (318 kept) rather than 300 placed anew
     _, pz = make(SAMPLES / "chelsea.jpg", difficulty="expert", template="adult")
-    assert not pz.subject["fallback"] and pz.n_dots >= 150
+    assert not pz.subject["fallback"] and 300 <= pz.n_dots <= 450
+    assert pz.stats["labels_unclear"] <= 0.02 * pz.n_dots

@@ -297,7 +297,7 @@ def _reseat(q, idx, tags, pair, gap, clear):
 def refill_dots(q, idx, k, gap, clear, tags=None):
     """``idx`` with dots added, up to ``k``, each where the chords stray furthest from the line
     and a dot keeps every rule: what :func:`drop_offenders` took from where the line passes a
-    place twice goes where the line has room (the clownfish's hard puzzle: 135 -> 150 dots).
+    place twice goes where the line has room (the elk's hard puzzle, 38082: 147 -> 150 dots).
 
     Parameters
     ----------
