@@ -220,8 +220,7 @@ def spread_dots(q, idx, gap, clear, tags=None, rounds=10):
     idx, tags : ndarray of int
         The new indices, increasing, and the tags that went with them.
     """
-    idx = np.array(idx, np.int64)
-    tags = np.zeros(len(idx), np.int64) if tags is None else np.array(tags, np.int64)
+    idx, tags = _own(idx, tags)
     for _ in range(rounds):
         pairs = _offenders(q[idx], gap, clear)
         if not pairs:
@@ -233,6 +232,12 @@ def spread_dots(q, idx, gap, clear, tags=None, rounds=10):
         if np.array_equal(idx, before):      # nothing moved: the next round would do the same
             break
     return idx, tags
+
+
+def _own(idx, tags):
+    """Copies of the dots' indices and jump tags (all 0 if None) that a function may change."""
+    idx = np.array(idx, np.int64)
+    return idx, np.zeros(len(idx), np.int64) if tags is None else np.array(tags, np.int64)
 
 
 def drop_offenders(q, idx, gap, tags=None):
@@ -247,8 +252,7 @@ def drop_offenders(q, idx, gap, tags=None):
     -------
     idx, tags : ndarray of int
     """
-    idx = np.array(idx, np.int64)
-    tags = np.zeros(len(idx), np.int64) if tags is None else np.array(tags, np.int64)
+    idx, tags = _own(idx, tags)
     while len(idx) > 2:
         xy = q[idx]
         last = len(idx) - 1
@@ -318,8 +322,7 @@ def refill_dots(q, idx, k, gap, clear, tags=None):
     idx, tags : ndarray of int
         As many dots as found room, at most ``k``; tags 0 for the added ones.
     """
-    idx = np.array(idx, np.int64)
-    tags = np.zeros(len(idx), np.int64) if tags is None else np.array(tags, np.int64)
+    idx, tags = _own(idx, tags)
     while len(idx) < k:
         dev, at, gaps = _gap_peaks(q, idx, tags)
         # the peak of a gap on a gentle curve lies near one of its dots: the gap's middle
@@ -358,8 +361,7 @@ def trim_dots(q, idx, k, clear, tags=None):
     idx, tags : ndarray of int
         At least ``k`` dots: fewer cannot be had where every dot left is needed.
     """
-    idx = np.array(idx, np.int64)
-    tags = np.zeros(len(idx), np.int64) if tags is None else np.array(tags, np.int64)
+    idx, tags = _own(idx, tags)
     cost = np.array([_skip_cost(q, idx, tags, j) for j in range(len(idx))])
     while len(idx) > k:
         xy = q[idx]

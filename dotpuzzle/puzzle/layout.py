@@ -403,10 +403,11 @@ def _shape_dots(path, k, line: Line, to_page, g: _Geometry, lift: bool):
     path, spans = _straight_jumps(path, line, to_page, g.min_gap, 2 * g.marker + g.radius + 0.5)
     forced = sorted({i for span in spans for i in span})
     want = ask = max(int(k), len(forced) + 2)
+    dense = resample(path, 0.25)            # the same line for every round
     best = None
     for _ in range(MORE_ROUNDS + 1):
         took, gap, at = _optimal_at(path, ask, spans, forced, g)
-        q, idx, tags = _parted(path, at, spans, gap, g, want)
+        q, idx, tags = _parted(path, dense, at, spans, gap, g, want)
         if len(idx) > want:                  # more asked than went: the least needed go
             idx, tags = trim_dots(q, idx, want, g.clear, tags)
         if best is not None and len(idx) <= len(best[1]):
@@ -448,11 +449,12 @@ def _optimal_at(path, k, spans, forced, g: _Geometry):
                 raise
 
 
-def _parted(path, at, spans, gap, g: _Geometry, want):
-    """The dots at arc positions ``at`` on ``path`` resampled, spread apart, the dots that
-    cannot be parted dropped, and dots added up to ``want`` where there is room. Returns the
-    resampled line, the dots' indices into it and their jump tags."""
-    q, s = resample(path, 0.25)
+def _parted(path, dense, at, spans, gap, g: _Geometry, want):
+    """The dots at arc positions ``at`` on ``path`` (``dense``: its resampling and arc
+    positions) put among the line's points, spread apart, the dots that cannot be parted
+    dropped, and dots added up to ``want`` where there is room. Returns the line with the
+    dots among its points, the dots' indices into it and their jump tags."""
+    q, s = dense
     marks = np.unique(np.concatenate([s, at]))
     q = np.column_stack([np.interp(marks, s, q[:, 0]), np.interp(marks, s, q[:, 1])])
     idx = np.searchsorted(marks, at)
