@@ -1,0 +1,1 @@
+"""The salient-object models that ship with the package (see NOTICE)."""
