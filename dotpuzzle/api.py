@@ -665,6 +665,9 @@ def check_make_options(*, params: Params = Params(), work_size: int = 1024, leve
     dot_count(difficulty, dots, tpl)
     if title is not None and not isinstance(title, str):
         raise UsageError("expected text", param="title", value=title)
+    if title is not None:
+        from .drawing.fonts import check_printable
+        check_printable(title, "title")       # else an empty box prints for each such char
     _choice("page", page, PAGES)
     _choice("orientation", orientation, ORIENTATIONS)
     _check_pair(start, end)

@@ -455,8 +455,8 @@ def test_time_limit_stops_and_replaces_the_worker(client, photos):
     pool = client.app.state.pool
     before, replaced, limit = set(pool.pids), pool.replaced, pool.timeout
     pool.timeout = 0.05
-    try:
-        r = post(client, "/api/puzzle", photos / "chelsea.jpg")
+    try:            # options no request made before: the work is not in the server's store
+        r = post(client, "/api/puzzle", photos / "chelsea.jpg", {"seed": "77"})
     finally:
         pool.timeout = limit
     assert_error(r, 503, None, "longer than")

@@ -8,6 +8,7 @@ Routes::
     GET  /api/options    what the form offers: templates, difficulties, limits
     POST /api/puzzle     photo + options -> PDF (?format=json: make's --json; ?format=png&page=1|2)
     POST /api/preview    photo + options -> both pages as PNG (base64) and a summary, as JSON
+    POST /api/subject    photo (+ subject) -> the subject found and its outline (JSON)
     POST /api/set        photo + options -> one PDF: the photo at every level, easy to hard
     POST /api/book       photos + options -> one book PDF; with ``Accept: application/x-ndjson``
                          a line of progress per photo, then the PDF (base64)
@@ -34,10 +35,12 @@ from starlette.responses import JSONResponse, PlainTextResponse, Response
 from starlette.routing import Route
 
 from . import answers as ans
+from . import cache
 from . import options as opt
 from .book import book
 from .pool import Pool
 from .upload import MAX_UPLOAD
+from .work import PNG_DPI, PREVIEW_DPI
 
 log = logging.getLogger("dotpuzzle.web")
 
@@ -55,20 +58,37 @@ SECURITY_HEADERS = [
 # -- endpoints -----------------------------------------------------------------------------
 
 async def puzzle(request: Request):
-    """POST /api/puzzle: the PDF, its JSON or a page as PNG."""
+    """POST /api/puzzle: the PDF, its JSON or a page as PNG (``&dpi=``: at that resolution);
+    what was made for the same photo and options before is answered from the store."""
     async def work(form, folder):
         fmt, page = ans.query(request)
+        dpi = _dpi(request)
         photo = ans.photo(form)
         opts, mask = ans.parse(form, sets=request.app.state.sets)
-        out = await request.app.state.pool.run(
-            "puzzle", str(photo.path), photo.name, opts, request.app.state.work_size, fmt, page,
-            mask and str(mask.path), gone=request.is_disconnected)
-        if fmt == "json":
-            return JSONResponse(out, headers={"cache-control": "no-store"})
+        r = await cache.request_of(request.app.state, photo, opts, mask)
         if fmt == "png":
-            return Response(out, media_type="image/png", headers={"cache-control": "no-store"})
-        return ans.pdf_response(out, ans.stem(photo.name))
+            png = await cache.page_png(request.app.state, r, page, dpi,
+                                       gone=request.is_disconnected)
+            return Response(png, media_type="image/png", headers={"cache-control": "no-store"})
+        out = await cache.made(request.app.state, r, gone=request.is_disconnected)
+        if fmt == "json":
+            return Response(out["json"], media_type="application/json",
+                            headers={"cache-control": "no-store"})
+        return ans.pdf_response(out["pdf"], ans.stem(photo.name))
     return await ans.answer(request, work)
+
+
+#: The resolutions a page may be asked at (``?format=png&dpi=``): the enlarged view's 200
+#: reads every number; 300 is print quality.
+DPI_RANGE = (30, 300)
+
+
+def _dpi(request) -> int:
+    text = request.query_params.get("dpi", str(PNG_DPI))
+    lo, hi = DPI_RANGE
+    if not (text.isdigit() and lo <= int(text) <= hi):
+        raise ans.Refused(400, f"dpi {text}: must be a whole number in {lo}..{hi}", "dpi")
+    return int(text)
 
 
 async def preview(request: Request):
@@ -76,24 +96,44 @@ async def preview(request: Request):
     async def work(form, folder):
         photo = ans.photo(form)
         opts, mask = ans.parse(form, sets=request.app.state.sets)
-        summary, pages = await request.app.state.pool.run(
-            "preview", str(photo.path), photo.name, opts, request.app.state.work_size,
-            mask and str(mask.path), gone=request.is_disconnected)
-        for key, png in zip(("worksheet", "key"), pages):
+        r = await cache.request_of(request.app.state, photo, opts, mask)
+        out = await cache.made(request.app.state, r, gone=request.is_disconnected)
+        summary = dict(out["summary"])
+        for key, page in (("worksheet", 1), ("key", 2)):
+            png = out["pages"][(page, PREVIEW_DPI)]
             summary[key] = "data:image/png;base64," + base64.b64encode(png).decode()
         return JSONResponse(summary, headers={"cache-control": "no-store"})
     return await ans.answer(request, work)
 
 
+async def subject(request: Request):
+    """POST /api/subject: the subject found on the photo (for its subject option) and its
+    outline, an SVG path in photo pixels; the page asks it once per photo."""
+    async def work(form, folder):
+        photo = ans.photo(form)
+        opts, mask = ans.parse(form, sets=request.app.state.sets)
+        r = await cache.request_of(request.app.state, photo, opts, mask)
+        out = await cache.subject(request.app.state, r, gone=request.is_disconnected)
+        return JSONResponse(out, headers={"cache-control": "no-store"})
+    return await ans.answer(request, work)
+
+
 async def puzzle_set(request: Request):
-    """POST /api/set: one photo at every detail level, easy to hard, in one PDF."""
+    """POST /api/set: one photo at every detail level, easy to hard, in one PDF (kept for
+    the next request of the same photo and options)."""
     async def work(form, folder):
         photo = ans.photo(form)
         opts, mask = ans.parse(form, opt.FIELDS + opt.BOOK_FIELDS, request.app.state.sets)
         title, cover = ans.book_fields(form)
-        data = await request.app.state.pool.run(
-            "puzzle_set", str(photo.path), photo.name, opts, request.app.state.work_size,
-            str(folder), title, cover, mask and str(mask.path), gone=request.is_disconnected)
+        st = request.app.state
+        r = await cache.request_of(st, photo, opts, mask)
+
+        async def make():
+            data = await st.pool.run(
+                "puzzle_set", str(photo.path), photo.name, opts, st.work_size, str(folder),
+                title, cover, mask and str(mask.path), gone=request.is_disconnected)
+            return data, len(data)
+        data = await st.cache.get_or_make(("set", r.key, title, cover), make)
         return ans.pdf_response(data, ans.stem(photo.name) + "-set")
     return await ans.answer(request, work)
 
@@ -186,7 +226,8 @@ class _LogAndHeaders:
 
 
 def create_app(workers=None, queue=None, timeout=60.0, work_size=1024, max_upload=MAX_UPLOAD,
-               tmp_root=None, allowed_hosts=None, warm=True, sets=(), paper=False) -> Starlette:
+               tmp_root=None, allowed_hosts=None, warm=True, sets=(), paper=False,
+               cache_bytes=cache.MAX_BYTES) -> Starlette:
     """The web app (start it with uvicorn, or :func:`dotpuzzle.web.serve`).
 
     Parameters
@@ -207,6 +248,8 @@ def create_app(workers=None, queue=None, timeout=60.0, work_size=1024, max_uploa
         removed when the app stops).
     allowed_hosts : list of str, optional
         Host headers to answer (a guard against DNS rebinding on loopback); default any.
+    cache_bytes : int
+        The bound of the store of work done per photo and options (web/cache.py).
     """
     from .. import api
     from ..params import paper_sets
@@ -232,11 +275,13 @@ def create_app(workers=None, queue=None, timeout=60.0, work_size=1024, max_uploa
               Route("/healthz", healthz), Route("/api/options", api_options),
               Route("/api/puzzle", puzzle, methods=["POST"]),
               Route("/api/preview", preview, methods=["POST"]),
+              Route("/api/subject", subject, methods=["POST"]),
               Route("/api/set", puzzle_set, methods=["POST"]),
               Route("/api/book", book, methods=["POST"])]
     app = Starlette(routes=routes, lifespan=lifespan,
                     exception_handlers={HTTPException: _http_error})
     app.state.pool = pool
+    app.state.cache = cache.Cache(cache_bytes)
     app.state.work_size = int(work_size)
     app.state.sets = tuple(sets)
     app.state.max_upload = int(max_upload)

@@ -7,6 +7,7 @@ Importing this module loads the engine (the pool's fork server preloads it).
 """
 from __future__ import annotations
 
+import pickle
 import time
 from pathlib import Path
 
@@ -103,36 +104,106 @@ def _digest(path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def _preview_make(path, name, opts, work_size, mask=None):
-    """As :func:`_make`, but a photo traced with the same tracing options is not traced
-    again, nor its subject found again: a preview after a change of difficulty, level, page,
-    title or jumps only lays out."""
-    kw = _options.make_kwargs(opts, mask)
-    if not cache_applies() or set(kw) - _CACHED_MAKE:
-        return _make(path, name, opts, work_size, mask)
+def _traced(path, name, work_size, kw):
+    """The worker's drawing of the photo for these tracing options (traced on a miss) and
+    the subjects found on it so far."""
     key = (_digest(path), name, work_size, repr(kw["params"]), kw["start"], kw["end"])
-    subject = kw.get("subject", "auto")
-    skey = ("mask", _digest(mask)) if mask and opts.subject == "mask" else subject
     forget()
     if key not in _DRAWINGS:
-        drawing, pz = _make(path, name, opts, work_size, mask)
-        _DRAWINGS[key] = (drawing, {skey: drawing.subject}, time.monotonic())
+        t0 = time.perf_counter()
+        photo = load(path, name, work_size)
+        t_load = time.perf_counter() - t0
+        try:
+            drawing = api.trace(photo, kw["params"], _floats(kw["start"]), _floats(kw["end"]),
+                                work_size)
+        except InputError as e:
+            raise _named(e, path, name) from None
+        drawing.timings["load"] = t_load
+        _DRAWINGS[key] = (drawing, {}, time.monotonic())
         while len(_DRAWINGS) > _KEEP:
             del _DRAWINGS[next(iter(_DRAWINGS))]
-        return drawing, pz
+    return _DRAWINGS[key]
+
+
+def _floats(xy):
+    return None if xy is None else tuple(float(v) for v in xy)
+
+
+def _preview_make(path, name, opts, work_size, mask=None, found=None):
+    """What :func:`api.make` does, but a photo traced with the same tracing options is not
+    traced again, nor its subject found again: a preview after a change of difficulty,
+    level, page, title or jumps only lays out. ``found`` is the subject already found for
+    this photo and subject option (by :func:`subject` or an earlier job): it is used as is.
+
+    Returns the drawing, the puzzle and the subject found (before any fallback for the
+    dots, as ``photo_subject`` gives it)."""
+    kw = _options.make_kwargs(opts, mask)
+    if not cache_applies() or set(kw) - _CACHED_MAKE:
+        drawing, pz = _make(path, name, opts, work_size, mask)
+        return drawing, pz, None
+    tpl = api.check_make_options(work_size=work_size, **kw)      # before any work, as make
+    drawing, subjects, _ = _traced(path, name, work_size, kw)
+    subject = kw.get("subject", "auto")
+    skey = ("mask", _digest(mask)) if mask and opts.subject == "mask" else subject
+    if found is not None:
+        subjects.setdefault(skey, pickle.loads(found))
+    if skey not in subjects:
+        t0 = time.perf_counter()
+        subjects[skey] = api.photo_subject(drawing.photo, subject)
+        drawing.timings["subject"] = time.perf_counter() - t0
     # what api.make does after trace (the tests hold the two paths to the same bytes)
     import dataclasses
-    drawing, subjects, _ = _DRAWINGS[key]
-    m = opts.make
-    tpl = api.check_make_options(work_size=work_size, **kw)
-    if skey not in subjects:
-        subjects[skey] = api.photo_subject(drawing.photo, subject)
     found = subjects[skey]
     drawing = dataclasses.replace(drawing, subject=found)
+    m = opts.make
     title = m["title"] if m["title"] is not None else api.default_title(name)
     return drawing, api.make_puzzle(drawing, m["level"], m["dots"], m["difficulty"], tpl, title,
                                     m["page"], m["seed"], orientation=m["orientation"],
-                                    subject=found, jumps=kw.get("jumps", "draw"))
+                                    subject=found, jumps=kw.get("jumps", "draw")), found
+
+
+def _summary(out, pz) -> dict:
+    """What the page shows beside the previews, from make's --json object."""
+    summary = {k: out[k] for k in ("source", "level", "levels", "title") if k in out}
+    summary["dots"] = len(out["dots"])
+    summary["template"] = out["page"].get("template")
+    summary["page_mm"] = out["page"]["size_mm"]
+    if "subject" in out:
+        summary["subject"] = dict(out["subject"])
+        reason = (getattr(pz, "subject", None) or {}).get("reason")
+        if reason:
+            summary["subject"]["reason"] = reason
+    summary["stats"] = {k: out["stats"][k] for k in ("fidelity_p95_mm", "path_length")
+                        if k in out["stats"]}
+    summary["engine_takes"] = {k: _options.engine_takes(k) for k in ("subject", "jumps")}
+    return summary
+
+
+def made(path, name, opts, work_size, mask=None, found=None, dpi=PREVIEW_DPI):
+    """Everything the page asks of one photo and options, made once (the server keeps it,
+    web/cache.py): the PDF (make's bytes), make's ``--json`` object, both pages as PNG at
+    ``dpi`` with the summary the page shows, the puzzle itself (for pages at other
+    resolutions: :func:`render`) and the subject found (for the next options' jobs)."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    given = found is not None
+    drawing, pz, found = _preview_make(path, name, opts, work_size, mask, found)
+    t1 = time.perf_counter()
+    pdf = pdf_bytes(pz)
+    drawing.timings["pdf"] = time.perf_counter() - t1
+    out = api.result_json(drawing, puzzle=pz)
+    summary = _summary(out, pz)
+    pages = (png_bytes(pz, dpi), png_bytes(pz, dpi, key=True))
+    summary["seconds"] = round(time.perf_counter() - t0, 3)
+    summary["cpu_seconds"] = round(time.process_time() - c0, 3)    # every thread's
+    return {"pdf": pdf, "json": out, "summary": summary, "pages": {(1, dpi): pages[0],
+                                                                     (2, dpi): pages[1]},
+            "puzzle": pickle.dumps(pz), "subject": None if given or found is None else pickle.dumps(found)}
+
+
+def render(pz: bytes, page=1, dpi=PNG_DPI) -> bytes:
+    """A page of a puzzle already made (pickled, as :func:`made` gives it), as PNG
+    (``page`` 2: the answer key)."""
+    return png_bytes(pickle.loads(pz), dpi, key=page == 2)
 
 
 def puzzle(path, name, opts, work_size, fmt="pdf", page=1, mask=None):
@@ -150,25 +221,47 @@ def puzzle(path, name, opts, work_size, fmt="pdf", page=1, mask=None):
 
 def preview(path, name, opts, work_size, mask=None, dpi=PREVIEW_DPI):
     """Both pages as PNG and what the page shows beside them."""
-    t0, c0 = time.perf_counter(), time.process_time()
-    drawing, pz = _preview_make(path, name, opts, work_size, mask)
-    out = api.result_json(drawing, puzzle=pz)
-    summary = {k: out[k] for k in ("source", "level", "levels", "title") if k in out}
-    summary["dots"] = len(out["dots"])
-    summary["template"] = out["page"].get("template")
-    summary["page_mm"] = out["page"]["size_mm"]
-    if "subject" in out:
-        summary["subject"] = dict(out["subject"])
-        reason = (getattr(pz, "subject", None) or {}).get("reason")
-        if reason:
-            summary["subject"]["reason"] = reason
-    summary["stats"] = {k: out["stats"][k] for k in ("fidelity_p95_mm", "path_length")
-                        if k in out["stats"]}
-    summary["engine_takes"] = {k: _options.engine_takes(k) for k in ("subject", "jumps")}
-    pages = (png_bytes(pz, dpi), png_bytes(pz, dpi, key=True))
-    summary["seconds"] = round(time.perf_counter() - t0, 3)
-    summary["cpu_seconds"] = round(time.process_time() - c0, 3)    # every thread's
-    return summary, pages
+    out = made(path, name, opts, work_size, mask, dpi=dpi)
+    return out["summary"], (out["pages"][(1, dpi)], out["pages"][(2, dpi)])
+
+
+def subject(path, name, opts, work_size, mask=None, found=None):
+    """The subject of the photo for these options (or ``found``, already found) and its
+    outline for the page: the :class:`~dotpuzzle.subject.find.Subject`, pickled (the server
+    passes it to the next jobs of the photo, so that its mask is found once) and a dict:
+    the photo's size, the subject's box, fallback and reason (as make's --json says them)
+    and ``outline``, an SVG path in the photo's own pixels."""
+    photo = load(path, name, work_size)
+    if found is None:
+        found = pickle.dumps(api.photo_subject(photo, _options.make_kwargs(opts, mask)
+                                               .get("subject", "auto")))
+    subj = pickle.loads(found)
+    out = {"source": {"width": photo.width, "height": photo.height},
+           "subject": api.subject_json(subj, photo), "outline": outline(subj.mask, photo)}
+    method = getattr(subj, "method", None)
+    if method:
+        out["subject"]["method"] = method
+    return found, out
+
+
+def outline(mask, photo, tolerance=1.5, keep=8) -> str:
+    """The mask's outline as an SVG path in the photo's own pixels: its ``keep`` longest
+    boundaries (marching squares), each simplified to within ``tolerance`` working pixels
+    (Douglas-Peucker)."""
+    import numpy as np
+    from skimage.measure import approximate_polygon, find_contours
+    if mask.all() or not mask.any():
+        return ""
+    padded = np.pad(mask, 1).astype(np.uint8)            # a boundary on the edge closes
+    rings = sorted(find_contours(padded, 0.5), key=len, reverse=True)[:keep]
+    parts = []
+    for ring in rings:
+        ring = approximate_polygon(ring, tolerance)
+        if len(ring) < 3:
+            continue
+        xy = photo.to_source(np.clip(ring[:, ::-1] - 1.0, 0, None))
+        parts.append("M" + "L".join(f"{x:.1f},{y:.1f}" for x, y in xy) + "Z")
+    return "".join(parts)
 
 
 def _batch_job(path, name, opts, work_size, key, all_levels=False):
@@ -248,5 +341,6 @@ def crash():
     os._exit(3)
 
 
-JOBS = {"puzzle": puzzle, "preview": preview, "puzzle_set": puzzle_set, "book_item": book_item,
+JOBS = {"puzzle": puzzle, "preview": preview, "made": made, "render": render,
+        "subject": subject, "puzzle_set": puzzle_set, "book_item": book_item,
         "book_pdf": book_pdf, "sleep": sleep, "crash": crash}
