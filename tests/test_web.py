@@ -272,6 +272,174 @@ def test_previews_of_one_photo_trace_it_once(photos, monkeypatch):
     assert work._DRAWINGS == {}
 
 
+def _jobs(client, monkeypatch):
+    """The names of the jobs the server sends its workers from now on."""
+    pool, sent = client.app.state.pool, []
+    run = pool.run
+
+    async def counted(name, *a, **k):
+        sent.append(name)
+        return await run(name, *a, **k)
+    monkeypatch.setattr(pool, "run", counted)
+    return sent
+
+
+def test_download_after_preview_is_kept(client, photos, tmp_path, monkeypatch):
+    """The PDF, JSON and pages after a preview of the same photo and options reach no worker
+    (but the page at a resolution not drawn yet, drawn from the puzzle kept), are answered
+    within a second, and are make's bytes."""
+    import time
+    form = {"difficulty": "medium", "seed": "11", "title": "Kept"}
+    sent = _jobs(client, monkeypatch)
+    assert post(client, "/api/preview", photos / "chelsea.jpg", form).status_code == 200
+    assert sent == ["made"]
+    t0 = time.perf_counter()
+    pdf = post(client, "/api/puzzle", photos / "chelsea.jpg", form)
+    seconds = time.perf_counter() - t0
+    assert pdf.status_code == 200 and sent == ["made"] and seconds < 1.0, seconds
+    js = post(client, "/api/puzzle?format=json", photos / "chelsea.jpg", form)
+    assert js.status_code == 200 and js.headers["content-type"] == "application/json"
+    assert sent == ["made"]
+    png = post(client, "/api/puzzle?format=png&page=2", photos / "chelsea.jpg", form)
+    assert png.status_code == 200 and sent == ["made", "render"]
+    again = post(client, "/api/puzzle?format=png&page=2", photos / "chelsea.jpg", form)
+    assert again.content == png.content and sent == ["made", "render"]
+    # another file name is another title and source: made anew
+    assert post(client, "/api/puzzle", photos / "chelsea.jpg", form, name="b.jpg"
+                ).status_code == 200 and sent == ["made", "render", "made"]
+    run_cli("make", photos / "chelsea.jpg", "-o", tmp_path / "cli.pdf", "--difficulty", "medium",
+            "--seed", "11", "--title", "Kept", "--json", tmp_path / "cli.json")
+    assert pdf.content == (tmp_path / "cli.pdf").read_bytes()
+    ref, out = json.loads((tmp_path / "cli.json").read_text()), js.json()
+    for d in (out, ref):
+        d.pop("timings")
+    ref["source"]["path"] = "chelsea.jpg"
+    assert out == ref
+
+
+def test_other_options_reuse_the_drawing_with_make_bytes(client, photos, tmp_path):
+    """A PDF laid out from a drawing the worker kept (another difficulty, page and jumps
+    than the preview's) is make's bytes with those options."""
+    base = {"seed": "5", "start": "60,60", "end": "390,240"}
+    assert post(client, "/api/preview", photos / "chelsea.jpg", base).status_code == 200
+    form = dict(base, difficulty="hard", page="letter", jumps="lift", level="3")
+    r = post(client, "/api/puzzle", photos / "chelsea.jpg", form)
+    assert r.status_code == 200, r.text
+    run_cli("make", photos / "chelsea.jpg", "-o", tmp_path / "cli.pdf", "--seed", "5",
+            "--start", "60,60", "--end", "390,240", "--difficulty", "hard", "--page", "letter",
+            "--jumps", "lift", "--level", "3")
+    assert r.content == (tmp_path / "cli.pdf").read_bytes()
+
+
+def test_enlarged_page_at_a_resolution(client, photos):
+    from PIL import Image
+    sizes = {}
+    for dpi in (100, 200):
+        r = post(client, f"/api/puzzle?format=png&page=1&dpi={dpi}", photos / "chelsea.jpg")
+        assert r.status_code == 200 and r.headers["content-type"] == "image/png", r.text
+        sizes[dpi] = Image.open(io.BytesIO(r.content)).size
+    assert [round(a / b, 2) for a, b in zip(sizes[200], sizes[100])] == [2.0, 2.0]
+    assert sizes[200][0] >= 1600                           # A4's 210 mm at 200 dpi
+    for bad in ("0", "301", "big", "-5"):
+        assert_error(post(client, f"/api/puzzle?format=png&dpi={bad}", photos / "chelsea.jpg"),
+                     400, "dpi", "30..300")
+
+
+def _outline_points(d):
+    return [tuple(map(float, p.split(","))) for part in re.split(r"[MZ]", d) if part
+            for p in part.split("L")]
+
+
+def test_subject_outline_once_per_photo(client, photos, monkeypatch):
+    """POST /api/subject: the found subject's outline in photo pixels, around its box; the
+    second ask of the photo, and a puzzle after it, find no subject again."""
+    sent = _jobs(client, monkeypatch)
+    r = post(client, "/api/subject", photos / "chelsea.jpg", {"difficulty": "easy"})
+    assert r.status_code == 200, r.text
+    out = r.json()
+    w, h = out["source"]["width"], out["source"]["height"]
+    x0, y0, x1, y1 = out["subject"]["bbox"]
+    pts = _outline_points(out["outline"])
+    assert len(pts) >= 8 and all(-1 <= x <= w + 1 and -1 <= y <= h + 1 for x, y in pts)
+    xs, ys = [p[0] for p in pts], [p[1] for p in pts]
+    slack = 0.02 * max(w, h) + 2             # the simplified outline, in photo pixels
+    assert abs(min(xs) - x0) < slack and abs(max(xs) - x1) < slack
+    assert abs(min(ys) - y0) < slack and abs(max(ys) - y1) < slack
+    again = post(client, "/api/subject", photos / "chelsea.jpg", {"difficulty": "hard"})
+    assert again.json() == out and sent == ["subject"]
+    key = client.app.state.cache
+    found = [v for k, v in key._data.items() if k[0] == "subject"]
+    assert found, "the subject is kept"
+    whole = post(client, "/api/subject", photos / "chelsea.jpg", {"subject": "all"})
+    assert whole.json()["outline"] == "" and sent == ["subject", "subject"]
+
+
+def test_made_uses_the_subject_given(photos, monkeypatch):
+    """A worker's job with the photo's subject found already does not look for it again."""
+    import pickle
+    from dotpuzzle import api
+    from dotpuzzle.web import options, work
+    path, opts = str(photos / "chelsea.jpg"), options.parse({"difficulty": "easy"})
+    found, _ = work.subject(path, "chelsea.jpg", opts, WORK)
+    monkeypatch.setattr(work, "_DRAWINGS", {})
+    ref = work.made(path, "chelsea.jpg", opts, WORK)
+    monkeypatch.setattr(work, "_DRAWINGS", {})
+
+    def never(*a, **k):
+        raise AssertionError("the subject was looked for again")
+    monkeypatch.setattr(api, "photo_subject", never)
+    out = work.made(path, "chelsea.jpg", opts, WORK, found=found)
+    assert out["pdf"] == ref["pdf"] and out["subject"] is None
+    assert pickle.loads(ref["subject"]).bbox == pickle.loads(found).bbox
+
+
+def test_store_is_bounded_and_shares_a_job():
+    import asyncio
+    from dotpuzzle.web.cache import Cache
+    c = Cache(max_bytes=100)
+    for i in range(5):
+        c.put(i, f"v{i}", 30)
+    assert list(c._data) == [2, 3, 4] and c.bytes == 90          # the oldest dropped
+    c.get(2)
+    c.put(5, "v5", 30)
+    assert list(c._data) == [4, 2, 5] and c.bytes <= 100          # least recently used
+    c.put(6, "huge", 101)
+    assert 6 not in c and c.bytes == 90
+
+    async def go():
+        made = []
+
+        async def make():
+            made.append(1)
+            await asyncio.sleep(0.05)
+            return "x", 10
+        a, b = await asyncio.gather(c.get_or_make("k", make), c.get_or_make("k", make))
+        assert (a, b, len(made)) == ("x", "x", 1)
+        assert await c.get_or_make("k", make) == "x" and len(made) == 1
+
+        async def gone():
+            await asyncio.sleep(0.05)
+            raise ClientGone
+        first = asyncio.ensure_future(c.get_or_make("g", gone))
+        await asyncio.sleep(0)
+        assert await c.get_or_make("g", make) == "x"              # made for the one left
+        with pytest.raises(ClientGone):
+            await first
+    asyncio.run(go())
+
+
+def test_cli_refuses_an_unprintable_title(photos, tmp_path, capsys):
+    out = tmp_path / "cat.pdf"
+    assert cli(["make", str(photos / "chelsea.jpg"), "-o", str(out), "--title", "Cat \U0001F431",
+                "--work-size", str(WORK)]) == 2
+    err = capsys.readouterr().err
+    assert err == ("dotpuzzle: --title Cat \U0001F431: the page's font cannot print "
+                   "\U0001F431 (U+1F431); leave it out\n")
+    assert not out.exists()
+    from dotpuzzle.drawing.fonts import unprintable
+    assert unprintable("Zoë's café, 5 €\t\u0416") == ["\t", "\u0416"]
+
+
 def test_set_equals_batch_all_levels(client, photos, tmp_path):
     r = post(client, "/api/set", photos / "chelsea.jpg", {"book_title": "Cats"})
     assert r.status_code == 200, r.text
@@ -295,7 +463,9 @@ def test_book_with_progress_equals_batch_book(client, photos, tmp_path):
     assert [(e["done"], e["total"]) for e in events] == [(0, 3), (1, 3), (2, 3), (3, 3), (3, 3)]
     assert [e.get("ok") for e in events[1:4]] == [True, False, True]
     assert events[-1]["skipped"] == [{"name": "notes.txt",
-                                      "error": "notes.txt: not an image Pillow can read"}]
+                                      "error": "notes.txt: not a photo this page can read; "
+                                               "choose a JPEG, PNG, WebP, TIFF, BMP or GIF "
+                                               "file"}]
     run_cli("batch", photos / "chelsea.jpg", photos / "motorcycle.jpg", "-o", tmp_path / "out",
             "--book", tmp_path / "book.pdf", "--difficulty", "easy", "--jobs", "1")
     book = base64.b64decode(events[-1]["pdf"])
@@ -331,7 +501,7 @@ def _png_header_only(w, h):
 
 BAD_PHOTOS = [
     ("empty.jpg", b"", "empty file"),
-    ("notes.jpg", b"hello, not a photo", "not an image"),
+    ("notes.jpg", b"hello, not a photo", "not a photo this page can read"),
     ("bomb.png", _png_header_only(20000, 20000), "megapixels"),
     ("IMG_0001.HEIC", b"\0\0\0\x18ftypheic\0\0\0\0mif1heic" + b"\0" * 200, "HEIC"),
 ]
@@ -343,13 +513,14 @@ def test_bad_photos_are_refused(client, name, data, words):
     body = assert_error(r, 400, "photo", words)
     assert body["error"].startswith(name) or words == "empty file"
     assert "/" not in body["error"].split(":")[0], "no server path in the message"
+    assert "Pillow" not in body["error"] and "PIL" not in body["error"], "plain words"
     assert client.get("/healthz").text == "ok"
 
 
 def test_truncated_photo_is_refused(client, photos):
     data = (photos / "chelsea.jpg").read_bytes()[:3000]
     assert_error(client.post("/api/puzzle", files={"photo": ("cut.jpg", data, "image/jpeg")}),
-                 400, "photo", "cut.jpg: ")
+                 400, "photo", "cut.jpg: (the photo is damaged|not a photo this page can read)")
 
 
 BAD_OPTIONS = [
@@ -373,6 +544,7 @@ BAD_OPTIONS = [
     ({"seed": "x"}, "seed", "whole number"),
     ({"seed": "-5"}, "seed", "0 or more"),
     ({"title": "t" * 201}, "title", "200"),
+    ({"title": "Our cat \U0001F431"}, "title", "cannot print \U0001F431 \\(U\\+1F431\\)"),
     ({"work_size": "0"}, "work_size", "unknown field"),
 ]
 

@@ -1,9 +1,10 @@
 """The page in a real browser: headless Chromium (Debian's chromium and chromium-driver)
 driven by Selenium against the server on loopback. It uploads a photo, drags a box around the
-subject, changes the difficulty, waits for the preview, downloads the PDF and compares it with
-the API's bytes for the same fields, and saves a screenshot (to $DOTPUZZLE_WEB_SCREENSHOT when
-set: that is how docs/gallery/web.png is made). Skipped, with the reason, only when no
-Chromium is installed.
+subject (the found subject's outline gives way to it), changes the difficulty, waits for the
+preview, opens it large, downloads the PDF and compares it with the API's bytes for the same
+fields, and saves a screenshot (to $DOTPUZZLE_WEB_SCREENSHOT when set: that is how
+docs/gallery/web.png is made); then a file the server refuses leaves the photo as it was.
+Skipped, with the reason, only when no Chromium is installed.
 """
 from __future__ import annotations
 
@@ -34,6 +35,7 @@ from selenium import webdriver                           # noqa: E402
 from selenium.webdriver.chrome.service import Service    # noqa: E402
 from selenium.webdriver.common.action_chains import ActionChains  # noqa: E402
 from selenium.webdriver.common.by import By              # noqa: E402
+from selenium.webdriver.common.keys import Keys          # noqa: E402
 from selenium.webdriver.support.ui import Select, WebDriverWait  # noqa: E402
 
 from dotpuzzle.web import create_app                     # noqa: E402
@@ -103,6 +105,15 @@ def test_photo_to_pdf_in_a_browser(server, browser, tmp_path):
     d.find_element(By.ID, "photo").send_keys(str(photo))
     first = WebDriverWait(d, WAIT).until(_dots)
     assert 20 <= first <= 40                           # classroom's default: easy
+    # the subject found is outlined on the photo, around the cat
+    outline = d.execute_script(
+        "const f = document.getElementById('found'); return f.hasAttribute('hidden') ? null :"
+        " [f.getAttribute('d'), f.getBBox().x, f.getBBox().y, f.getBBox().width,"
+        " f.getBBox().height];")
+    assert outline and outline[0].startswith("M"), outline
+    _, fx, fy, fw, fh = outline
+    assert 0 <= fx and fx + fw <= 451 and 0 <= fy and fy + fh <= 300 and 50 < fw < 400
+    assert d.find_element(By.ID, "legend-found").is_displayed()
 
     # drag a box around the cat's head: it becomes the subject field
     svg = d.find_element(By.ID, "overlay")
@@ -114,12 +125,25 @@ def test_photo_to_pdf_in_a_browser(server, browser, tmp_path):
     assert 0 <= x0 < x1 <= 450 and 0 <= y0 < y1 <= 299 and x1 - x0 > 150
     assert d.find_element(By.ID, "subject-mode").get_attribute("value") == "box"
     assert d.find_element(By.ID, "box").is_displayed()
+    assert d.execute_script("return document.getElementById('found').hasAttribute('hidden');")
+    assert not d.find_element(By.ID, "legend-found").is_displayed()
 
     Select(d.find_element(By.ID, "difficulty")).select_by_value("medium")
     dots = WebDriverWait(d, WAIT).until(lambda d: (n := _dots(d)) and n >= 50 and n)
     assert 50 <= dots <= 100
     fields = d.execute_script("return fields();")
     assert fields == {"difficulty": "medium", "subject": box}
+
+    # a click on the preview opens the page large: the worksheet at 200 dpi, every number
+    d.find_element(By.ID, "open-worksheet").click()
+    large = WebDriverWait(d, WAIT).until(lambda d: d.execute_script(
+        "const i = document.getElementById('large-img');"
+        "return document.getElementById('large').open && i.dataset.dpi === '200' && i.complete"
+        " ? [i.naturalWidth, i.getBoundingClientRect().width] : null;"))
+    assert large[0] >= 1600 and large[1] >= 1000, large   # A4 at 200 dpi, shown 1000 px wide
+    d.switch_to.active_element.send_keys(Keys.ESCAPE)
+    WebDriverWait(d, 10).until(lambda d: not d.execute_script(
+        "return document.getElementById('large').open;"))
 
     shot = Path(os.environ.get("DOTPUZZLE_WEB_SCREENSHOT") or tmp_path / "web.png")
     d.save_screenshot(str(shot))
@@ -146,6 +170,30 @@ def test_photo_to_pdf_in_a_browser(server, browser, tmp_path):
         lambda d: d.find_element(By.ID, "err-dots").text or None)
     assert err == "dots 5: must lie in 10..2000"
     assert dots_box.get_attribute("aria-invalid") == "true"
+
+    # a title the page's font cannot print is refused next to the title field
+    Select(d.find_element(By.ID, "difficulty")).select_by_value("medium")
+    d.execute_script("const t = document.getElementById('title'); t.value = 'Our cat \U0001F431';"
+                     "t.dispatchEvent(new Event('change'));")
+    err = WebDriverWait(d, WAIT).until(
+        lambda d: d.find_element(By.ID, "err-title").text or None)
+    assert "cannot print" in err and "U+1F431" in err, err
+    d.execute_script("const t = document.getElementById('title'); t.value = '';")
+
+    # a file the server cannot use leaves the photo, its marks and previews as they were
+    before = d.execute_script(
+        "return [document.getElementById('shown').src, document.getElementById('box-field').value,"
+        " document.getElementById('pv-worksheet').src];")
+    bad = tmp_path / "notes.jpg"
+    bad.write_bytes(b"this is not a photo")
+    d.find_element(By.ID, "photo").send_keys(str(bad))
+    err = WebDriverWait(d, WAIT).until(lambda d: d.find_element(By.ID, "err-photo").text or None)
+    assert err.startswith("notes.jpg: not a photo this page can read"), err
+    after = d.execute_script(
+        "const i = document.getElementById('shown'); return [i.src,"
+        " document.getElementById('box-field').value, document.getElementById('pv-worksheet').src,"
+        " i.complete && i.naturalWidth > 0];")
+    assert after == before + [True]                   # no broken image, the same photo
 
     d.set_window_size(390, 844)                       # a phone's width: nothing runs off it
     wide = d.execute_script("return document.documentElement.scrollWidth;")

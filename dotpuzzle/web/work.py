@@ -43,11 +43,18 @@ def _named(e: InputError, path, name) -> InputError:
 
 
 def refusal(path, name, e: InputError) -> InputError:
-    """Why a photo was refused, in the client's words (HEIC said plainly)."""
+    """Why a photo was refused, in the client's words: HEIC said plainly, and no library
+    named (the loader's "not an image Pillow can read", "cannot decode image (...)")."""
     if "Pillow can read" in e.message and is_heif(path):
         return InputError(f"{name}: this is a HEIC photo (an iPhone's own format), which "
                           "cannot be read here; save it as JPEG (on the iPhone: Settings, "
                           "Camera, Formats, Most Compatible) and try again")
+    if "Pillow can read" in e.message:
+        return InputError(f"{name}: not a photo this page can read; choose a JPEG, PNG, "
+                          "WebP, TIFF, BMP or GIF file")
+    if "cannot decode image" in e.message:
+        return InputError(f"{name}: the photo is damaged or cut short; save it again or "
+                          "choose another")
     return _named(e, path, name)
 
 

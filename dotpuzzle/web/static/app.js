@@ -7,8 +7,9 @@ const $ = (id) => document.getElementById(id);
 const state = {
   file: null, url: null, w: 0, h: 0,         // the photo and its size in pixels
   box: null, start: null, end: null,         // [x0, y0, x1, y1], [x, y], [x, y]
-  found: null,                               // the subject box the engine found
+  outline: null,                             // the found subject's outline, an SVG path
   timer: null, ctrl: null, busy: false, ready: false,
+  picking: 0, previewed: null, large: 0, largeUrl: null,
   options: null, bookFiles: [],
 };
 const FIELD_ERRORS = {
@@ -18,6 +19,10 @@ const FIELD_ERRORS = {
   start: "err-start", end: "err-end", jumps: "err-jumps", seed: "err-seed",
 };
 const MAX_UPLOAD_DEFAULT = 25 * 1024 * 1024;
+const LARGE_DPI = 200;                       // the enlarged page: every number reads
+// the fields that change only the layout: the subject's outline is asked without them
+const LAYOUT_FIELDS = ["difficulty", "dots", "level", "levels", "template", "page",
+  "orientation", "title", "start", "end", "seed", "jumps", "subject"];
 
 // ---- errors and status ---------------------------------------------------------------
 function clearErrors() {
@@ -83,10 +88,11 @@ function fields() {
   return f;
 }
 
-function formData(extra) {
+function formData(extra, base, file) {
   const fd = new FormData();
-  for (const [k, v] of Object.entries(Object.assign(fields(), extra || {}))) fd.append(k, v);
-  fd.append("photo", state.file, state.file.name);
+  for (const [k, v] of Object.entries(Object.assign({}, base || fields(), extra || {}))) fd.append(k, v);
+  file = file || state.file;
+  fd.append("photo", file, file.name);
   return fd;
 }
 
@@ -105,8 +111,9 @@ async function preview() {
   setBusy(true);
   setStatus("Making the puzzle…");
   const t0 = performance.now();
+  const asked = fields();
   try {
-    const res = await fetch("/api/preview", { method: "POST", body: formData(), signal: ctrl.signal });
+    const res = await fetch("/api/preview", { method: "POST", body: formData(null, asked), signal: ctrl.signal });
     if (res.status === 503) {
       const wait = parseInt(res.headers.get("Retry-After") || "3", 10);
       const err = await errorOf(res);
@@ -122,6 +129,7 @@ async function preview() {
       return;
     }
     const out = await res.json();
+    state.previewed = asked;                  // what the enlarged view shows
     showPreview(out, (performance.now() - t0) / 1000);
   } catch (e) {
     if (e.name === "AbortError") return;
@@ -139,7 +147,6 @@ function showPreview(out, seconds) {
   if (out.source && (out.source.width !== state.w || out.source.height !== state.h)) {
     setSize(out.source.width, out.source.height);
   }
-  state.found = out.subject && out.subject.bbox ? out.subject.bbox : null;
   drawMarks();
   let text = `${out.dots} dots at detail level ${out.level}, made in ${seconds.toFixed(1)} s.`;
   if (out.subject && out.subject.fallback) {
@@ -157,33 +164,86 @@ function showPreview(out, seconds) {
 
 function setReady(on) {
   state.ready = on;
-  $("download").disabled = !on;
-  $("download-set").disabled = !on;
+  for (const id of ["download", "download-set", "open-worksheet", "open-key"]) $(id).disabled = !on;
 }
 
 // ---- the photo -----------------------------------------------------------------------
-function pickPhoto(file) {
+// A photo is taken only once the server has read it: a file it refuses leaves the photo
+// area, the marks and the previews as they were, with the reason said next to the field.
+async function pickPhoto(file) {
   if (!file) return;
   clearErrors();
   const cap = (state.options && state.options.max_upload) || MAX_UPLOAD_DEFAULT;
   if (file.size > cap) {
     showError(`${file.name}: larger than ${Math.round(cap / 1048576)} MB; choose a smaller photo.`, "photo");
+    $("photo").value = "";
     return;
   }
+  const seq = ++state.picking;
+  const url = URL.createObjectURL(file);
+  const shows = await decodes(url);
+  setStatus("Reading the photo…");
+  const found = await askSubject(file);
+  if (seq !== state.picking) { URL.revokeObjectURL(url); return; }   // another was picked
+  if (found.refused || (!shows && !found.out)) {
+    URL.revokeObjectURL(url);
+    showError(found.refused ? found.message
+      : `${file.name}: this file cannot be shown as a photo; choose a JPEG, PNG or WebP photo.`, "photo");
+    $("photo").value = "";
+    setStatus(state.file ? `The photo is still ${state.file.name}.` : "Choose a photo to see its puzzle here.");
+    return;
+  }
+  takePhoto(file, url, shows, found.out);
+}
+
+function decodes(url) {
+  return new Promise((resolve) => {
+    const probe = new Image();
+    probe.onload = () => resolve(probe.naturalWidth > 0);
+    probe.onerror = () => resolve(false);
+    probe.src = url;
+  });
+}
+
+// The subject found on the photo and its outline, asked once per photo; {refused} when the
+// server cannot use the photo, {} when it cannot say now (busy, away): the preview will.
+async function askSubject(file) {
+  const base = {};
+  for (const [k, v] of Object.entries(fields())) if (!LAYOUT_FIELDS.includes(k)) base[k] = v;
+  try {
+    const res = await fetch("/api/subject", { method: "POST", body: formData(null, base, file) });
+    if (res.ok) return { out: await res.json() };
+    const err = await errorOf(res);
+    return err.field === "photo" || res.status === 413 ? { refused: true, message: err.message } : {};
+  } catch (e) {
+    return {};
+  }
+}
+
+function takePhoto(file, url, shows, subject) {
   state.file = file;
-  state.box = state.start = state.end = state.found = null;
+  state.box = state.start = state.end = null;
+  state.w = state.h = 0;
+  state.outline = subject && subject.outline ? subject.outline : null;
   $("box-field").value = $("start").value = $("end").value = "";
   if ($("subject-mode").value === "box") $("subject-mode").value = "";
   if (state.url) URL.revokeObjectURL(state.url);
-  state.url = URL.createObjectURL(file);
+  state.url = url;
   const img = $("shown");
-  img.onload = () => { setSize(img.naturalWidth, img.naturalHeight); };
-  img.onerror = () => { img.removeAttribute("src"); };
-  img.src = state.url;
+  $("canvas").hidden = !shows;
+  $("no-show").hidden = shows;
+  if (shows) {
+    img.onload = () => { setSize(img.naturalWidth, img.naturalHeight); };
+    img.src = url;
+  } else {
+    img.removeAttribute("src");
+    if (subject) setSize(subject.source.width, subject.source.height);
+  }
   $("stage").hidden = false;
   $("drop").classList.add("has-photo");
   $("drop").querySelector("strong").textContent = `${file.name}: choose another photo`;
   setReady(false);
+  drawMarks();
   schedule(0);
 }
 
@@ -216,11 +276,19 @@ function setRect(el, b) {
   el.setAttribute("width", Math.abs(b[2] - b[0])); el.setAttribute("height", Math.abs(b[3] - b[1]));
 }
 
+// The found subject's outline shows while dotpuzzle finds the subject itself; a box drawn
+// (or the whole photo chosen) replaces it.
+function showsFound() {
+  return !!state.outline && !state.box && $("subject-mode").value === "";
+}
+
 function drawMarks() {
   const k = Math.max(state.w, state.h) / 500 || 1;     // marks keep their size on screen
   setRect($("box"), state.box);
-  setRect($("found"), state.found);
-  show($("legend-found"), !!state.found);
+  const found = $("found");
+  show(found, showsFound());
+  if (state.outline) found.setAttribute("d", state.outline);
+  show($("legend-found"), showsFound());
   for (const el of [$("box"), $("found")]) el.style.strokeWidth = String(3 * k);
   const s = $("start-mark"), e = $("end-mark");
   show(s, !!state.start); show(e, !!state.end);
@@ -348,6 +416,49 @@ async function download(url, name, button, extra) {
   }
 }
 
+// ---- a page, large -------------------------------------------------------------------
+async function openLarge(page) {
+  const dlg = $("large"), img = $("large-img");
+  const seq = ++state.large;
+  $("large-title").textContent = page === 2 ? "Answer key" : "Worksheet";
+  img.alt = page === 2 ? "The answer key, large" : "The worksheet, large";
+  img.src = $(page === 2 ? "pv-key" : "pv-worksheet").src;   // at once; sharper below
+  delete img.dataset.dpi;
+  $("large-status").textContent = "Drawing it sharper…";
+  if (!dlg.open) dlg.showModal();
+  $("large-close").focus();
+  try {
+    const res = await fetch(`/api/puzzle?format=png&page=${page}&dpi=${LARGE_DPI}`,
+      { method: "POST", body: formData(null, state.previewed || fields()) });
+    if (seq !== state.large) return;
+    if (!res.ok) { $("large-status").textContent = (await errorOf(res)).message; return; }
+    const blob = await res.blob();
+    if (seq !== state.large) return;
+    if (state.largeUrl) URL.revokeObjectURL(state.largeUrl);
+    state.largeUrl = URL.createObjectURL(blob);
+    img.src = state.largeUrl;
+    img.dataset.dpi = String(LARGE_DPI);
+    $("large-status").textContent = "";
+  } catch (e) {
+    if (seq === state.large) $("large-status").textContent = "The server cannot be reached. Is dotpuzzle serve still running?";
+  }
+}
+
+function wireLarge() {
+  const dlg = $("large");
+  for (const id of ["open-worksheet", "open-key"]) {
+    $(id).addEventListener("click", () => openLarge(Number($(id).dataset.page)));
+  }
+  $("large-close").addEventListener("click", () => dlg.close());
+  dlg.addEventListener("click", (ev) => { if (ev.target === dlg) dlg.close(); });   // the backdrop
+  dlg.addEventListener("close", () => { state.large++; });
+  $("large-zoom").addEventListener("click", () => {
+    const full = $("large-page").classList.toggle("full");
+    $("large-zoom").setAttribute("aria-pressed", full ? "true" : "false");
+    $("large-zoom").textContent = full ? "Fit to the window" : "Full size";
+  });
+}
+
 // ---- the book ------------------------------------------------------------------------
 function pickBook(files) {
   state.bookFiles = Array.from(files);
@@ -464,7 +575,7 @@ function wireForm() {
   for (const el of document.querySelectorAll("#options select, #options input")) {
     el.addEventListener("change", () => schedule());
   }
-  $("subject-mode").addEventListener("change", () => schedule());
+  $("subject-mode").addEventListener("change", () => { drawMarks(); schedule(); });
   $("download").addEventListener("click", () =>
     download("/api/puzzle", `${stem(state.file.name)}.pdf`, $("download")));
   $("download-set").addEventListener("click", () =>
@@ -474,6 +585,6 @@ function wireForm() {
 }
 
 document.addEventListener("DOMContentLoaded", () => {
-  wireDrop(); wireCanvas(); wireExact(); wireForm();
+  wireDrop(); wireCanvas(); wireExact(); wireForm(); wireLarge();
   loadOptions();
 });
