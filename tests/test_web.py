@@ -449,6 +449,29 @@ def test_set_equals_batch_all_levels(client, photos, tmp_path):
     assert r.content == (tmp_path / "set.pdf").read_bytes()
 
 
+def test_set_after_a_preview_traces_once(photos, tmp_path, monkeypatch):
+    """The set laid out from the drawing a preview left in the worker: no trace again, and
+    still the bytes of batch --all-levels --book."""
+    from dotpuzzle import api
+    from dotpuzzle.web import options, work
+    traced = []
+    trace = api.trace
+    monkeypatch.setattr(api, "trace", lambda *a, **k: traced.append(1) or trace(*a, **k))
+    monkeypatch.setattr(work, "_DRAWINGS", {})
+    path, form = str(photos / "chelsea.jpg"), {"seed": "2", "jumps": "lift"}
+    opts = options.parse(form)
+    work.preview(path, "chelsea.jpg", opts, WORK)
+    (tmp_path / "req").mkdir()
+    data = work.puzzle_set(path, "chelsea.jpg", options.parse(form, known=options.FIELDS +
+                                                                 options.BOOK_FIELDS), WORK,
+                           tmp_path / "req", "Cats", True)
+    assert len(traced) == (1 if work.cache_applies() else 2)
+    run_cli("batch", photos / "chelsea.jpg", "-o", tmp_path / "out", "--all-levels", "--book",
+            tmp_path / "set.pdf", "--book-title", "Cats", "--cover", "--seed", "2", "--jumps",
+            "lift", "--jobs", "1")
+    assert data == (tmp_path / "set.pdf").read_bytes()
+
+
 def _book_files(photos):
     return [("photo", ("chelsea.jpg", (photos / "chelsea.jpg").read_bytes(), "image/jpeg")),
             ("photo", ("notes.txt", b"not a photo at all", "text/plain")),

@@ -129,9 +129,11 @@ async def puzzle_set(request: Request):
         r = await cache.request_of(st, photo, opts, mask)
 
         async def make():
+            found = st.cache.get(r.subject)
             data = await st.pool.run(
                 "puzzle_set", str(photo.path), photo.name, opts, st.work_size, str(folder),
-                title, cover, mask and str(mask.path), gone=request.is_disconnected)
+                title, cover, mask and str(mask.path), found and found[0],
+                gone=request.is_disconnected)
             return data, len(data)
         data = await st.cache.get_or_make(("set", r.key, title, cover), make)
         return ans.pdf_response(data, ans.stem(photo.name) + "-set")

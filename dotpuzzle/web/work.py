@@ -150,6 +150,20 @@ def _preview_make(path, name, opts, work_size, mask=None, found=None):
         return drawing, pz, None
     tpl = api.check_make_options(work_size=work_size, **kw)      # before any work, as make
     drawing, subjects, _ = _traced(path, name, work_size, kw)
+    # what api.make does after trace (the tests hold the two paths to the same bytes)
+    import dataclasses
+    found = _found(drawing, subjects, opts, kw, mask, found)
+    drawing = dataclasses.replace(drawing, subject=found)
+    m = opts.make
+    title = m["title"] if m["title"] is not None else api.default_title(name)
+    return drawing, api.make_puzzle(drawing, m["level"], m["dots"], m["difficulty"], tpl, title,
+                                    m["page"], m["seed"], orientation=m["orientation"],
+                                    subject=found, jumps=kw.get("jumps", "draw")), found
+
+
+def _found(drawing, subjects, opts, kw, mask, found):
+    """The subject of the drawing's photo for these options: kept, given (pickled), or
+    found now (and kept)."""
     subject = kw.get("subject", "auto")
     skey = ("mask", _digest(mask)) if mask and opts.subject == "mask" else subject
     if found is not None:
@@ -158,15 +172,7 @@ def _preview_make(path, name, opts, work_size, mask=None, found=None):
         t0 = time.perf_counter()
         subjects[skey] = api.photo_subject(drawing.photo, subject)
         drawing.timings["subject"] = time.perf_counter() - t0
-    # what api.make does after trace (the tests hold the two paths to the same bytes)
-    import dataclasses
-    found = subjects[skey]
-    drawing = dataclasses.replace(drawing, subject=found)
-    m = opts.make
-    title = m["title"] if m["title"] is not None else api.default_title(name)
-    return drawing, api.make_puzzle(drawing, m["level"], m["dots"], m["difficulty"], tpl, title,
-                                    m["page"], m["seed"], orientation=m["orientation"],
-                                    subject=found, jumps=kw.get("jumps", "draw")), found
+    return subjects[skey]
 
 
 def _summary(out, pz) -> dict:
@@ -312,14 +318,41 @@ def book_pdf(folder, keys, title, cover):
     return out.read_bytes()
 
 
-def puzzle_set(path, name, opts, work_size, folder, title, cover, mask=None):
-    """One photo at every detail level, easy to hard, sharing their ends: ``batch
-    --all-levels --book``."""
-    from ..batch import make_one
+def puzzle_set(path, name, opts, work_size, folder, title, cover, mask=None, found=None):
+    """One photo at every detail level, easy to hard, sharing their ends: the bytes of
+    ``batch --all-levels --book``. Laid out from the worker's drawing of the photo and its
+    subject (``found``) when it has them, as :func:`made` does; else made by batch."""
+    kw = _options.make_kwargs(opts, mask)
     job = _batch_job(path, name, opts, work_size, "set", all_levels=True)
-    outcomes = make_one(job, str(folder), force=True)
-    _made(outcomes, path, name)
-    return book_pdf(folder, [o.name for o in outcomes], title, cover)
+    if not cache_applies() or set(kw) - _CACHED_MAKE or opts.subject == "mask":
+        from ..batch import make_one
+        outcomes = make_one(job, str(folder), force=True)
+        _made(outcomes, path, name)
+        return book_pdf(folder, [o.name for o in outcomes], title, cover)
+    return _set_from_drawing(path, name, opts, work_size, kw, job, title, cover, found)
+
+
+def _set_from_drawing(path, name, opts, work_size, kw, job, title, cover, found):
+    """What batch's make_files and write_book do for an ``all_levels`` job, from the kept
+    drawing: the same plans, the puzzles through their sidecar's dict, the book."""
+    import json
+    from ..batch.pool import _plans
+    from ..puzzle.book import book_bytes
+    from ..puzzle.layout import puzzle_from_dict, puzzle_to_dict
+    tpl = api.check_make_options(work_size=work_size, **kw)
+    drawing, subjects, _ = _traced(path, name, work_size, kw)
+    subject = _found(drawing, subjects, opts, kw, None, found)
+    plans, span = _plans(job, drawing, tpl)
+    puzzles = []
+    for _, level, difficulty, t in plans:
+        try:
+            pz = api.make_puzzle(drawing, level, job.dots, difficulty, tpl, t, job.page,
+                                 job.seed, span=span, orientation=job.orientation,
+                                 subject=subject, jumps=kw.get("jumps", "draw"))
+        except InputError as e:
+            raise refusal(path, name, e) from None
+        puzzles.append(puzzle_from_dict(json.loads(json.dumps(puzzle_to_dict(pz)))))
+    return book_bytes(puzzles, title, cover)[0]
 
 
 def warm_up():
