@@ -190,7 +190,7 @@ def test_expert_takes_fewer_dots_in_its_range_where_the_numbers_do_not_fit():
 
 def test_an_auto_subject_too_small_for_its_dots_falls_back_only_when_that_does_better():
     from types import SimpleNamespace as NS
-    from dotpuzzle.api import _fits, _outgrown
+    from dotpuzzle.puzzle.compose import _fits, _outgrown
     from dotpuzzle.subject.find import Subject
     few = NS(n_dots=201, stats={"labels_unclear": 46, "dots_asked": 450})
     ok = NS(n_dots=300, stats={"labels_unclear": 3, "dots_asked": 450})

@@ -80,7 +80,7 @@ def test_contours_whose_jumps_take_too_much_of_the_walk_are_left_out():
     # them all draws ~2 x 6 x 60 px of jumps against ~630 + 6 x 60 px of shape, so the walk
     # leaves out rings, the farthest first, until its jumps are within 9%, and keeps the
     # outline; two rings touching the outline cost no jump and stay
-    from dotpuzzle.api import _walked
+    from dotpuzzle.puzzle.compose import _walked
     from dotpuzzle.image.edges import Edges
     from dotpuzzle.timing import Timings
     near = [_ring(200 + 100 + 4, 200, 4, 16), _ring(200 - 100 - 4, 200, 4, 16)]
