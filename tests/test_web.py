@@ -509,6 +509,9 @@ def test_book_refusals(client, photos):
     assert last["status"] == 400 and "no photo could be made" in last["error"]
     assert_error(client.post("/api/book", files=_book_files(photos), data={"dots": "3"}), 400,
                  "dots")
+    assert_error(client.post("/api/book", files=_book_files(photos),
+                             data={"book_title": "Pets \U0001F436"}), 400, "book_title",
+                 "cannot print")
 
 
 # -- bad inputs ------------------------------------------------------------------------------

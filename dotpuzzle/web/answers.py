@@ -131,6 +131,8 @@ def book_fields(form):
     title = (form.fields.get("book_title") or "").strip() or "Connect the dots"
     if len(title) > opt.MAX_TITLE:
         raise Refused(400, f"book_title: longer than {opt.MAX_TITLE} characters", "book_title")
+    from ..drawing.fonts import check_printable
+    check_printable(title, "book_title")          # the cover's title: no empty boxes
     cover = (form.fields.get("cover") or "").strip().lower()
     if cover not in ("", "0", "1", "true", "false", "on", "off", "yes", "no"):
         raise Refused(400, f"cover {cover}: choose true or false", "cover")

@@ -164,15 +164,23 @@ def _preview_make(path, name, opts, work_size, mask=None, found=None):
 def _found(drawing, subjects, opts, kw, mask, found):
     """The subject of the drawing's photo for these options: kept, given (pickled), or
     found now (and kept)."""
-    subject = kw.get("subject", "auto")
+    subject, model = kw.get("subject", "auto"), kw.get("subject_model")
     skey = ("mask", _digest(mask)) if mask and opts.subject == "mask" else subject
+    skey = (skey, None if model is None else (model.name, str(model.path)))
     if found is not None:
         subjects.setdefault(skey, pickle.loads(found))
     if skey not in subjects:
         t0 = time.perf_counter()
-        subjects[skey] = api.photo_subject(drawing.photo, subject)
+        subjects[skey] = _photo_subject(drawing.photo, subject, model)
         drawing.timings["subject"] = time.perf_counter() - t0
     return subjects[skey]
+
+
+def _photo_subject(photo, subject, model=None):
+    """api.photo_subject with the options' subject model, when they name one."""
+    if model is None:
+        return api.photo_subject(photo, subject)
+    return api.photo_subject(photo, subject, api.model_for(model, subject))
 
 
 def _summary(out, pz) -> dict:
@@ -246,8 +254,9 @@ def subject(path, name, opts, work_size, mask=None, found=None):
     and ``outline``, an SVG path in the photo's own pixels."""
     photo = load(path, name, work_size)
     if found is None:
-        found = pickle.dumps(api.photo_subject(photo, _options.make_kwargs(opts, mask)
-                                               .get("subject", "auto")))
+        kw = _options.make_kwargs(opts, mask)
+        found = pickle.dumps(_photo_subject(photo, kw.get("subject", "auto"),
+                                            kw.get("subject_model")))
     subj = pickle.loads(found)
     out = {"source": {"width": photo.width, "height": photo.height},
            "subject": api.subject_json(subj, photo), "outline": outline(subj.mask, photo)}
