@@ -178,7 +178,10 @@ def test_photo_to_pdf_in_a_browser(server, browser, tmp_path):
     err = WebDriverWait(d, WAIT).until(
         lambda d: d.find_element(By.ID, "err-title").text or None)
     assert "cannot print" in err and "U+1F431" in err, err
-    d.execute_script("const t = document.getElementById('title'); t.value = '';")
+    d.execute_script("const t = document.getElementById('title'); t.value = '';"
+                     "t.dispatchEvent(new Event('change'));")
+    WebDriverWait(d, WAIT).until(lambda d: _dots(d) and d.execute_script(
+        "return !document.getElementById('download').disabled;"))
 
     # a file the server cannot use leaves the photo, its marks and previews as they were
     before = d.execute_script(
@@ -186,14 +189,23 @@ def test_photo_to_pdf_in_a_browser(server, browser, tmp_path):
         " document.getElementById('pv-worksheet').src];")
     bad = tmp_path / "notes.jpg"
     bad.write_bytes(b"this is not a photo")
-    d.find_element(By.ID, "photo").send_keys(str(bad))
-    err = WebDriverWait(d, WAIT).until(lambda d: d.find_element(By.ID, "err-photo").text or None)
-    assert err.startswith("notes.jpg: not a photo this page can read"), err
-    after = d.execute_script(
-        "const i = document.getElementById('shown'); return [i.src,"
-        " document.getElementById('box-field').value, document.getElementById('pv-worksheet').src,"
-        " i.complete && i.naturalWidth > 0];")
-    assert after == before + [True]                   # no broken image, the same photo
+    cut = tmp_path / "cut.jpg"                         # the browser shows a part, the server
+    cut.write_bytes(photo.read_bytes()[:3000])         # refuses it: the photo is put back
+    for f, words in ((bad, "notes.jpg: not a photo this page can read"),
+                     (cut, "cut.jpg: ")):
+        d.execute_script("document.getElementById('err-photo').textContent = '';")
+        d.find_element(By.ID, "photo").send_keys(str(f))
+        err = WebDriverWait(d, WAIT).until(
+            lambda d: d.find_element(By.ID, "err-photo").text or None)
+        assert err.startswith(words), err
+        WebDriverWait(d, WAIT).until(lambda d: d.execute_script(
+            "const i = document.getElementById('shown'); return i.complete;"))
+        after = d.execute_script(
+            "const i = document.getElementById('shown'); return [i.src,"
+            " document.getElementById('box-field').value,"
+            " document.getElementById('pv-worksheet').src, i.naturalWidth === 451];")
+        assert after == before + [True]               # no broken image, the same photo
+        assert not d.find_element(By.ID, "download").get_attribute("disabled")
 
     d.set_window_size(390, 844)                       # a phone's width: nothing runs off it
     wide = d.execute_script("return document.documentElement.scrollWidth;")

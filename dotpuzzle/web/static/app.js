@@ -168,8 +168,10 @@ function setReady(on) {
 }
 
 // ---- the photo -----------------------------------------------------------------------
-// A photo is taken only once the server has read it: a file it refuses leaves the photo
-// area, the marks and the previews as they were, with the reason said next to the field.
+// A photo the browser can show is shown at once; one the server then refuses (damaged, a
+// decompression bomb) gives way to the photo before it, its marks and previews as they were,
+// with the reason said next to the field. One the browser cannot show (TIFF) waits for the
+// server's word.
 async function pickPhoto(file) {
   if (!file) return;
   clearErrors();
@@ -182,10 +184,14 @@ async function pickPhoto(file) {
   const seq = ++state.picking;
   const url = URL.createObjectURL(file);
   const shows = await decodes(url);
+  if (seq !== state.picking) { URL.revokeObjectURL(url); return; }   // another was picked
+  const before = snapshot();
+  if (shows) takePhoto(file, url, true, null);
   setStatus("Reading the photo…");
   const found = await askSubject(file);
-  if (seq !== state.picking) { URL.revokeObjectURL(url); return; }   // another was picked
+  if (seq !== state.picking) return;
   if (found.refused || (!shows && !found.out)) {
+    restore(before);
     URL.revokeObjectURL(url);
     showError(found.refused ? found.message
       : `${file.name}: this file cannot be shown as a photo; choose a JPEG, PNG or WebP photo.`, "photo");
@@ -193,7 +199,38 @@ async function pickPhoto(file) {
     setStatus(state.file ? `The photo is still ${state.file.name}.` : "Choose a photo to see its puzzle here.");
     return;
   }
-  takePhoto(file, url, shows, found.out);
+  if (!shows) takePhoto(file, url, false, found.out);
+  if (before.url && before.url !== url) URL.revokeObjectURL(before.url);
+  state.outline = found.out && found.out.outline ? found.out.outline : null;
+  drawMarks();
+  schedule(0);            // after the subject: the preview's job reuses the mask found
+}
+
+// What the photo area shows, to put back when a new photo is refused.
+function snapshot() {
+  const ids = ["box-field", "start", "end", "subject-mode"];
+  return {
+    state: { file: state.file, url: state.url, w: state.w, h: state.h, box: state.box,
+      start: state.start, end: state.end, outline: state.outline, ready: state.ready },
+    values: Object.fromEntries(ids.map((id) => [id, $(id).value])),
+    src: $("shown").getAttribute("src"), canvas: $("canvas").hidden, noShow: $("no-show").hidden,
+    stage: $("stage").hidden, label: $("drop").querySelector("strong").textContent,
+    hasPhoto: $("drop").classList.contains("has-photo"),
+  };
+}
+
+function restore(snap) {
+  Object.assign(state, snap.state);
+  for (const [id, v] of Object.entries(snap.values)) $(id).value = v;
+  const img = $("shown");
+  img.onload = null;
+  if (snap.src) img.src = snap.src; else img.removeAttribute("src");
+  $("canvas").hidden = snap.canvas; $("no-show").hidden = snap.noShow; $("stage").hidden = snap.stage;
+  $("drop").querySelector("strong").textContent = snap.label;
+  $("drop").classList.toggle("has-photo", snap.hasPhoto);
+  if (state.w) $("overlay").setAttribute("viewBox", `0 0 ${state.w} ${state.h}`);
+  setReady(snap.state.ready);
+  drawMarks();
 }
 
 function decodes(url) {
@@ -224,10 +261,9 @@ function takePhoto(file, url, shows, subject) {
   state.file = file;
   state.box = state.start = state.end = null;
   state.w = state.h = 0;
-  state.outline = subject && subject.outline ? subject.outline : null;
+  state.outline = null;
   $("box-field").value = $("start").value = $("end").value = "";
   if ($("subject-mode").value === "box") $("subject-mode").value = "";
-  if (state.url) URL.revokeObjectURL(state.url);
   state.url = url;
   const img = $("shown");
   $("canvas").hidden = !shows;
@@ -244,7 +280,6 @@ function takePhoto(file, url, shows, subject) {
   $("drop").querySelector("strong").textContent = `${file.name}: choose another photo`;
   setReady(false);
   drawMarks();
-  schedule(0);
 }
 
 function setSize(w, h) {
