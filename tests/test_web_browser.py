@@ -145,6 +145,8 @@ def test_photo_to_pdf_in_a_browser(server, browser, tmp_path):
     WebDriverWait(d, 10).until(lambda d: not d.execute_script(
         "return document.getElementById('large').open;"))
 
+    assert d.switch_to.active_element.get_attribute("id") == "open-worksheet"  # focus back
+    d.execute_script("document.activeElement.blur();")
     shot = Path(os.environ.get("DOTPUZZLE_WEB_SCREENSHOT") or tmp_path / "web.png")
     d.save_screenshot(str(shot))
     assert shot.stat().st_size > 10_000
