@@ -144,7 +144,7 @@ def subject_key(photo_sha, work_size, opts, mask_sha=None) -> tuple:
 # -- the server's side: a request's work, from the store or a worker ------------------------
 
 @dataclasses.dataclass(frozen=True)
-class Request:
+class Query:
     """One request's photo and options, with their keys (:func:`request_of`)."""
 
     path: str            # the upload, in the request's folder
@@ -155,16 +155,16 @@ class Request:
     subject: tuple       # subject_key
 
 
-async def request_of(state, photo, opts, mask=None) -> Request:
+async def request_of(state, photo, opts, mask=None) -> Query:
     """The request's keys (the photo and mask hashed off the event loop)."""
     sha = await asyncio.to_thread(digest, photo.path)
     mask_sha = None if mask is None else await asyncio.to_thread(digest, mask.path)
-    return Request(str(photo.path), photo.name, opts, mask and str(mask.path),
-                   made_key(sha, photo.name, state.work_size, opts, mask_sha),
-                   subject_key(sha, state.work_size, opts, mask_sha))
+    return Query(str(photo.path), photo.name, opts, mask and str(mask.path),
+                 made_key(sha, photo.name, state.work_size, opts, mask_sha),
+                 subject_key(sha, state.work_size, opts, mask_sha))
 
 
-async def made(state, r: Request, gone=None) -> dict:
+async def made(state, r: Query, gone=None) -> dict:
     """What :func:`dotpuzzle.web.work.made` makes of the request: kept, or made by a worker
     (with the photo's subject, when it was found already)."""
     async def make():
@@ -182,7 +182,7 @@ async def made(state, r: Request, gone=None) -> dict:
     return await state.cache.get_or_make(r.key, make)
 
 
-async def page_png(state, r: Request, page: int, dpi: int, gone=None) -> bytes:
+async def page_png(state, r: Query, page: int, dpi: int, gone=None) -> bytes:
     """A page of the request's puzzle as PNG at ``dpi``: kept, or drawn by a worker from the
     puzzle already made (never made again)."""
     async def make():
@@ -195,7 +195,7 @@ async def page_png(state, r: Request, page: int, dpi: int, gone=None) -> bytes:
     return await state.cache.get_or_make(("png", r.key, page, dpi), make)
 
 
-async def subject(state, r: Request, gone=None) -> dict:
+async def subject(state, r: Query, gone=None) -> dict:
     """The photo's subject for the request's subject option, and its outline (JSON); a
     subject a puzzle's job found already is only outlined."""
     kept = state.cache.get(r.subject)

@@ -216,9 +216,9 @@ def made(path, name, opts, work_size, mask=None, found=None, dpi=PREVIEW_DPI):
     pages = (png_bytes(pz, dpi), png_bytes(pz, dpi, key=True))
     summary["seconds"] = round(time.perf_counter() - t0, 3)
     summary["cpu_seconds"] = round(time.process_time() - c0, 3)    # every thread's
-    return {"pdf": pdf, "json": out, "summary": summary, "pages": {(1, dpi): pages[0],
-                                                                     (2, dpi): pages[1]},
-            "puzzle": pickle.dumps(pz), "subject": None if given or found is None else pickle.dumps(found)}
+    return {"pdf": pdf, "json": out, "summary": summary,
+            "pages": {(1, dpi): pages[0], (2, dpi): pages[1]}, "puzzle": pickle.dumps(pz),
+            "subject": None if given or found is None else pickle.dumps(found)}
 
 
 def render(pz: bytes, page=1, dpi=PNG_DPI) -> bytes:
