@@ -331,6 +331,29 @@ def test_other_options_reuse_the_drawing_with_make_bytes(client, photos, tmp_pat
     assert r.content == (tmp_path / "cli.pdf").read_bytes()
 
 
+def test_mask_upload_equals_the_cli_and_is_keyed_by_its_bytes(client, photos, tmp_path):
+    """subject=mask with the picture as the file field mask: make's bytes with --subject
+    MASK; another mask for the same photo and options is other work, not the kept one."""
+    from PIL import Image
+    masks = []
+    for i, box in enumerate([(120, 60, 360, 290), (20, 20, 200, 200)]):
+        m = Image.new("L", (451, 300), 0)
+        m.paste(255, box)
+        masks.append(tmp_path / f"mask{i}.png")
+        m.save(masks[-1])
+    got = []
+    for m in masks:
+        r = client.post("/api/puzzle", data={"subject": "mask", "difficulty": "easy"},
+                        files={"photo": ("chelsea.jpg", (photos / "chelsea.jpg").read_bytes(),
+                                         "image/jpeg"),
+                               "mask": ("mask.png", m.read_bytes(), "image/png")})
+        assert r.status_code == 200, r.text
+        got.append(r.content)
+    run_cli("make", photos / "chelsea.jpg", "-o", tmp_path / "cli.pdf", "--subject", masks[1],
+            "--difficulty", "easy")
+    assert got[1] == (tmp_path / "cli.pdf").read_bytes() and got[0] != got[1]
+
+
 def test_enlarged_page_at_a_resolution(client, photos):
     from PIL import Image
     sizes = {}

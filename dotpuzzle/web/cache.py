@@ -151,6 +151,7 @@ class Query:
     name: str            # the client's file name
     opts: object         # Options
     mask: str | None     # the uploaded mask's path
+    mask_name: str | None  # and the client's name for it
     key: tuple           # made_key
     subject: tuple       # subject_key
 
@@ -159,7 +160,7 @@ async def request_of(state, photo, opts, mask=None) -> Query:
     """The request's keys (the photo and mask hashed off the event loop)."""
     sha = await asyncio.to_thread(digest, photo.path)
     mask_sha = None if mask is None else await asyncio.to_thread(digest, mask.path)
-    return Query(str(photo.path), photo.name, opts, mask and str(mask.path),
+    return Query(str(photo.path), photo.name, opts, mask and str(mask.path), mask and mask.name,
                  made_key(sha, photo.name, state.work_size, opts, mask_sha),
                  subject_key(sha, state.work_size, opts, mask_sha))
 
@@ -170,7 +171,7 @@ async def made(state, r: Query, gone=None) -> dict:
     async def make():
         found = state.cache.get(r.subject)
         out = await state.pool.run("made", r.path, r.name, r.opts, state.work_size, r.mask,
-                                   found and found[0], gone=gone)
+                                   found and found[0], mask_name=r.mask_name, gone=gone)
         if out["subject"] is not None and found is None:
             state.cache.put(r.subject, (out["subject"], None), len(out["subject"]))
         from starlette.responses import JSONResponse
@@ -203,6 +204,7 @@ async def subject(state, r: Query, gone=None) -> dict:
         state.cache.hits += 1
         return kept[1]
     found, out = await state.pool.run("subject", r.path, r.name, r.opts, state.work_size,
-                                      r.mask, kept and kept[0], gone=gone)
+                                      r.mask, kept and kept[0], mask_name=r.mask_name,
+                                      gone=gone)
     state.cache.put(r.subject, (found, out), len(found) + len(out["outline"]) + 1024)
     return out

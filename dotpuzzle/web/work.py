@@ -200,7 +200,7 @@ def _summary(out, pz) -> dict:
     return summary
 
 
-def made(path, name, opts, work_size, mask=None, found=None, dpi=PREVIEW_DPI):
+def made(path, name, opts, work_size, mask=None, found=None, dpi=PREVIEW_DPI, mask_name=None):
     """Everything the page asks of one photo and options, made once (the server keeps it,
     web/cache.py): the PDF (make's bytes), make's ``--json`` object, both pages as PNG at
     ``dpi`` with the summary the page shows, the puzzle itself (for pages at other
@@ -246,7 +246,7 @@ def preview(path, name, opts, work_size, mask=None, dpi=PREVIEW_DPI):
     return out["summary"], (out["pages"][(1, dpi)], out["pages"][(2, dpi)])
 
 
-def subject(path, name, opts, work_size, mask=None, found=None):
+def subject(path, name, opts, work_size, mask=None, found=None, mask_name=None):
     """The subject of the photo for these options (or ``found``, already found) and its
     outline for the page: the :class:`~dotpuzzle.subject.find.Subject`, pickled (the server
     passes it to the next jobs of the photo, so that its mask is found once) and a dict:
