@@ -304,9 +304,13 @@ def test_download_after_preview_is_kept(client, photos, tmp_path, monkeypatch):
     assert png.status_code == 200 and sent == ["made", "render"]
     again = post(client, "/api/puzzle?format=png&page=2", photos / "chelsea.jpg", form)
     assert again.content == png.content and sent == ["made", "render"]
-    # another file name is another title and source: made anew
+    # another file name is another title and source: made anew; its page in the same job
+    assert post(client, "/api/puzzle?format=png", photos / "chelsea.jpg", form, name="b.jpg"
+                ).status_code == 200 and sent == ["made", "render", "made"]
     assert post(client, "/api/puzzle", photos / "chelsea.jpg", form, name="b.jpg"
                 ).status_code == 200 and sent == ["made", "render", "made"]
+    pv = post(client, "/api/preview", photos / "chelsea.jpg", form, name="b.jpg")
+    assert pv.status_code == 200 and sent == ["made", "render", "made", "render", "render"]
     run_cli("make", photos / "chelsea.jpg", "-o", tmp_path / "cli.pdf", "--difficulty", "medium",
             "--seed", "11", "--title", "Kept", "--json", tmp_path / "cli.json")
     assert pdf.content == (tmp_path / "cli.pdf").read_bytes()

@@ -100,7 +100,8 @@ async def preview(request: Request):
         out = await cache.made(request.app.state, r, gone=request.is_disconnected)
         summary = dict(out["summary"])
         for key, page in (("worksheet", 1), ("key", 2)):
-            png = out["pages"][(page, PREVIEW_DPI)]
+            png = out["pages"].get((page, PREVIEW_DPI)) or await cache.page_png(
+                request.app.state, r, page, PREVIEW_DPI, gone=request.is_disconnected)
             summary[key] = "data:image/png;base64," + base64.b64encode(png).decode()
         return JSONResponse(summary, headers={"cache-control": "no-store"})
     return await ans.answer(request, work)

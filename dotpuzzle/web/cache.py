@@ -165,13 +165,15 @@ async def request_of(state, photo, opts, mask=None) -> Query:
                  subject_key(sha, state.work_size, opts, mask_sha))
 
 
-async def made(state, r: Query, gone=None) -> dict:
-    """What :func:`dotpuzzle.web.work.made` makes of the request: kept, or made by a worker
-    (with the photo's subject, when it was found already)."""
+async def made(state, r: Query, gone=None, dpi=None) -> dict:
+    """What :func:`dotpuzzle.web.work.made` makes of the request (its pages at ``dpi``,
+    default the previews'): kept, or made by a worker (with the photo's subject, when it
+    was found already)."""
     async def make():
         found = state.cache.get(r.subject)
         out = await state.pool.run("made", r.path, r.name, r.opts, state.work_size, r.mask,
-                                   found and found[0], mask_name=r.mask_name, gone=gone)
+                                   found and found[0], mask_name=r.mask_name,
+                                   **({} if dpi is None else {"dpi": dpi}), gone=gone)
         if out["subject"] is not None and found is None:
             state.cache.put(r.subject, (out["subject"], None), len(out["subject"]))
         from starlette.responses import JSONResponse
@@ -184,16 +186,22 @@ async def made(state, r: Query, gone=None) -> dict:
 
 
 async def page_png(state, r: Query, page: int, dpi: int, gone=None) -> bytes:
-    """A page of the request's puzzle as PNG at ``dpi``: kept, or drawn by a worker from the
-    puzzle already made (never made again)."""
+    """A page of the request's puzzle as PNG at ``dpi``: kept, made with the puzzle (one
+    job) when the puzzle is not made yet, or drawn by a worker from the puzzle kept (never
+    made again)."""
+    key = ("png", r.key, page, dpi)
+    if key in state.cache:
+        state.cache.hits += 1
+        return state.cache.get(key)
+    fresh = r.key not in state.cache and r.key not in state.cache._pending
+    got = await made(state, r, gone, dpi if fresh else None)
+    if (page, dpi) in got["pages"]:
+        return got["pages"][(page, dpi)]
+
     async def make():
-        got = await made(state, r, gone)
-        if (page, dpi) in got["pages"]:
-            png = got["pages"][(page, dpi)]
-        else:
-            png = await state.pool.run("render", got["puzzle"], page, dpi, gone=gone)
+        png = await state.pool.run("render", got["puzzle"], page, dpi, gone=gone)
         return png, len(png)
-    return await state.cache.get_or_make(("png", r.key, page, dpi), make)
+    return await state.cache.get_or_make(key, make)
 
 
 async def subject(state, r: Query, gone=None) -> dict:
