@@ -233,9 +233,13 @@ def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = N
 
 
 def default_title(path) -> str:
-    """A title from a file name: ``my_cat-2.jpg`` -> ``My Cat 2``."""
+    """A title from a file name: ``my_cat-2.jpg`` -> ``My Cat 2``; characters the pages'
+    fonts cannot print (an emoji) are left out, not printed as empty boxes."""
     from pathlib import Path as _P
+    from .drawing.fonts import unprintable
     stem = _P(str(path)).stem.replace("_", " ").replace("-", " ").strip()
+    bad = set(unprintable(stem))
+    stem = "".join(c for c in stem if c not in bad).strip()
     if stem.startswith("<") or not stem:
         return "Connect the dots"
     return " ".join(w[:1].upper() + w[1:] for w in stem.split())

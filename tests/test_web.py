@@ -465,6 +465,9 @@ def test_cli_refuses_an_unprintable_title(photos, tmp_path, capsys):
     assert not out.exists()
     from dotpuzzle.drawing.fonts import unprintable
     assert unprintable("Zoë's café, 5 €\t\u0416") == ["\t", "\u0416"]
+    from dotpuzzle.api import default_title
+    assert default_title("\U0001F431 my_cat.jpg") == "My Cat"        # left out, not a box
+    assert default_title("\U0001F431.jpg") == "Connect the dots"
 
 
 def test_set_equals_batch_all_levels(client, photos, tmp_path):
