@@ -23,6 +23,7 @@ from .walk.graph import Graph, graph_from_edges
 from .drawing.line import Line, draw_line, kept_span, significant_edges
 from .image.load import Photo, load_photo
 from .params import Params
+from .subject.zoo import check_model, resolve_model, shipped_model
 from .walk.path import EulerPath, find_path
 from .timing import Timings
 
@@ -626,8 +627,9 @@ def _choice(name, value, choices):
 def check_make_options(*, params: Params = Params(), work_size: int = 1024, level=None,
                        dots=None, difficulty=None, template=None, title=None, page=None,
                        orientation=None, start=None, end=None, seed=0, subject="auto",
-                       jumps="draw"):
-    """Check every option of :func:`make` before any work (cheap: no photo is read).
+                       jumps="draw", subject_model=None):
+    """Check every option of :func:`make` before any work (cheap: no photo is read, no model
+    downloaded; a model file is loaded once to check it).
 
     Parameters
     ----------
@@ -671,6 +673,7 @@ def check_make_options(*, params: Params = Params(), work_size: int = 1024, leve
     _whole("seed", seed, 0)
     subject_spec(subject)
     _choice("jumps", jumps, JUMPS)
+    check_model(subject_model)
     return tpl
 
 
@@ -710,9 +713,11 @@ def _rect(values):
     return x0, y0, x1, y1
 
 
-def photo_subject(photo: Photo, subject="auto"):
+def photo_subject(photo: Photo, subject="auto", model=None):
     """The subject of a photo (:func:`~dotpuzzle.subject.find.find_subject`) from a
-    ``subject`` option (see :func:`subject_spec`), at the working size."""
+    ``subject`` option (see :func:`subject_spec`), at the working size, found by ``model``
+    (a :class:`~dotpuzzle.subject.zoo.SubjectModel`, see :func:`model_for`; None: the
+    shipped one)."""
     from .subject.find import find_subject
     from .subject.mask import load_mask
 
@@ -724,17 +729,46 @@ def photo_subject(photo: Photo, subject="auto"):
         if box[2] - box[0] < 4 or box[3] - box[1] < 4:
             raise UsageError(f"outside the photo ({photo.width}x{photo.height} pixels)",
                              param="subject", value=",".join(f"{v:g}" for v in value))
-        return find_subject(photo.image, "rect", rect=box)
+        return find_subject(photo.image, "rect", rect=box, model=model)
     if mode == "mask" and isinstance(value, str):
         value = load_mask(value, photo.image.shape[:2])
-    return find_subject(photo.image, mode, mask=value)
+    return find_subject(photo.image, mode, mask=value, model=model)
+
+
+def model_for(spec=None, subject="auto"):
+    """The model a ``subject_model`` option names (:func:`~dotpuzzle.subject.zoo.resolve_model`),
+    downloaded if need be, when ``subject`` needs one (``auto``, a rectangle); else None.
+
+    Raises
+    ------
+    UsageError
+        ``param="subject_model"``: an unknown name, a bad file, a download that failed or
+        whose sha256 differs from the published one.
+    """
+    if subject_spec(subject)[0] not in ("auto", "rect"):
+        return None
+    return resolve_model(spec)
+
+
+def warm_subject_model(model=None):
+    """Load ``model``'s inference session now (None: the shipped model's), so that the first
+    photo of a batch or server worker does not wait for it: what the workers call as they
+    start. The session is the subject stage's (``dotpuzzle.subject.model``); until that
+    module is there, this hook does nothing."""
+    import importlib
+    try:
+        stage = importlib.import_module("dotpuzzle.subject.model")
+    except ImportError:
+        return None
+    load = getattr(stage, "session", None)
+    return None if load is None else load(model or shipped_model())
 
 
 def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int | None = None,
          dots: int | None = None, difficulty: str | None = None, template=None,
          title: str | None = None, page: str | None = None, orientation: str | None = None,
          start=None, end=None, seed: int = 0, subject="auto", jumps: str = "draw",
-         keep_filtered: bool = False):
+         subject_model=None, keep_filtered: bool = False):
     """A whole connect-the-dots puzzle from a photo: what ``dotpuzzle make`` does.
 
     Every option is checked (:func:`check_make_options`) before the photo is read; then
@@ -766,6 +800,11 @@ def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int 
         the subject (photo pixels), a mask file or array.
     jumps : {'draw', 'lift'}
         Whether the solver draws the connections between contours or lifts the pencil.
+    subject_model : str or SubjectModel, optional
+        The model ``auto`` and a rectangle find the subject with (:func:`model_for`): a
+        known name (``u2netp``, ``isnet-general-use``; downloaded once into the user's cache,
+        before the photo is read), an ONNX file, or a
+        :class:`~dotpuzzle.subject.zoo.SubjectModel`; default the shipped model.
     keep_filtered : bool
         Keep the filtered images F_i (for debug pictures).
 
@@ -785,10 +824,11 @@ def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int 
     tpl = check_make_options(params=params, work_size=work_size, level=level, dots=dots,
                              difficulty=difficulty, template=template, title=title, page=page,
                              orientation=orientation, start=start, end=end, seed=seed,
-                             subject=subject, jumps=jumps)
+                             subject=subject, jumps=jumps, subject_model=subject_model)
+    model = model_for(subject_model, subject)       # downloaded before any edge work
     start, end = _floats(start), _floats(end)
     drawing = _with_subject(trace(photo, params, start, end, work_size, keep_filtered),
-                            subject)
+                            subject, model)
     puzzle = make_puzzle(drawing, level, dots, difficulty, tpl, title, page, seed,
                          orientation=orientation, subject=drawing.subject, jumps=jumps)
     if puzzle.subject.get("fallback") and not drawing.subject.fallback:
@@ -802,11 +842,11 @@ def _floats(xy):
     return None if xy is None else tuple(float(v) for v in xy)
 
 
-def _with_subject(drawing: Drawing, subject) -> Drawing:
+def _with_subject(drawing: Drawing, subject, model=None) -> Drawing:
     """The drawing with its photo's subject found (timed as ``subject``)."""
     t = Timings()
     with t("subject"):
-        found = photo_subject(drawing.photo, subject)
+        found = photo_subject(drawing.photo, subject, model)
     drawing.timings.update(t)
     return replace(drawing, subject=found)
 

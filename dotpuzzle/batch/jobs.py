@@ -25,6 +25,9 @@ class Job:
     subject, jumps : str
         As :func:`dotpuzzle.api.make`: ``auto``, ``all``, ``X0,Y0,X1,Y1`` or a mask file (read
         by the caller and sent to the worker as bytes, as the photo); ``draw`` or ``lift``.
+    subject_model : str, optional
+        As :func:`dotpuzzle.api.make`: a known model's name or an ONNX file (default: the
+        shipped model); resolved, and downloaded if need be, once per batch by the caller.
     sets : tuple of str
         Parameter overrides, ``NAME=VALUE`` as ``--set`` (see :func:`dotpuzzle.api.params_from`).
     levels : int, optional
@@ -53,6 +56,7 @@ class Job:
     all_levels: bool = False
     subject: str = "auto"
     jumps: str = "draw"
+    subject_model: str | None = None
     row: str = ""          # where it came from, for messages
 
     def outputs(self):
@@ -64,12 +68,29 @@ class Job:
     def key(self) -> str:
         """A fingerprint of everything that shapes the puzzle (for skipping on reruns)."""
         from .. import __version__
+        from ..subject.zoo import model_identity
         d = asdict(self)
         d.pop("row")
+        # the model by its name and sha256 (a file's own, read once); the shipped one, the
+        # default, adds nothing, so that the fingerprints of earlier batches hold
+        model = model_identity(d.pop("subject_model"))
+        if model is not None:
+            d["subject_model"] = list(model)
         d["version"] = __version__
         if self.template and Path(self.template).is_file():
             d["template_text"] = Path(self.template).read_text(encoding="utf-8", errors="replace")
         return hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def job_model(job: Job):
+    """The :class:`~dotpuzzle.subject.zoo.SubjectModel` a job's subject is found with, or
+    None for the shipped one (the default) and for subjects that need no model (``all``, a
+    mask). Downloaded if need be, once a process."""
+    from .. import api
+    from ..subject.zoo import resolve_model
+    if job.subject_model is None or api.subject_spec(job.subject)[0] not in ("auto", "rect"):
+        return None
+    return resolve_model(job.subject_model)
 
 
 @dataclass

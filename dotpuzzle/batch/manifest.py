@@ -13,7 +13,8 @@ from ..errors import DotpuzzleError, UsageError
 from .jobs import Job
 
 MANIFEST_COLUMNS = {"photo", "title", "level", "difficulty", "dots", "template", "page",
-                    "orientation", "start", "end", "seed", "subject", "jumps"}
+                    "orientation", "start", "end", "seed", "subject", "jumps",
+                    "subject_model"}
 
 
 def _point(text):
@@ -39,7 +40,8 @@ def _cells(levels):
             ("title", str, lambda v: True, ""),
             ("template", str, lambda v: True, ""),
             ("jumps", str, lambda v: v in ("draw", "lift"), "must be draw or lift"),
-            ("subject", str, lambda v: True, ""))
+            ("subject", str, lambda v: True, ""),
+            ("subject_model", str, lambda v: True, ""))
 
 
 def _read_rows(path):
@@ -83,6 +85,8 @@ def _cell(col, text, parse, check, must, base):
             subject_spec(value)
         except DotpuzzleError as e:
             raise ValueError(f"'{text}': {e.message}") from None
+    if col == "subject_model":
+        value = _model_cell(value, base)
     if col == "template":
         tpath = base / value
         value = str(tpath) if tpath.suffix.lower() == ".toml" else value
@@ -90,6 +94,18 @@ def _cell(col, text, parse, check, must, base):
             load_template(value)
         except DotpuzzleError as e:
             raise ValueError(f"'{value}': {e.message}" if e.param else str(e)) from None
+    return value
+
+
+def _model_cell(value, base):
+    """A ``subject_model`` cell: a known name, or an ONNX file (relative to the manifest)."""
+    from ..subject.zoo import check_model
+    if (base / value).is_file():
+        value = str(base / value)
+    try:
+        check_model(value)
+    except DotpuzzleError as e:
+        raise ValueError(f"'{value}': {e.message}") from None
     return value
 
 

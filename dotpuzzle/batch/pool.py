@@ -18,7 +18,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from ..errors import DotpuzzleError, InputError
-from .jobs import LEVEL_DIFFICULTY, Job, Outcome
+from .jobs import LEVEL_DIFFICULTY, Job, Outcome, job_model
 
 
 def _is_done(outdir, name, key):
@@ -71,16 +71,19 @@ def _load(job: Job, data: bytes):
         return replace(load_photo(f, job.work_size), path=job.photo)
 
 
-def _subject(job: Job, photo, mask):
-    """The job's subject; a mask file's ``mask`` bytes were read by the caller."""
+def _subject(job: Job, photo, mask, model=None):
+    """The job's subject; a mask file's ``mask`` bytes were read by the caller, and its
+    ``model`` resolved by the caller (None: the shipped one)."""
     from .. import api
+    if model is not None and not os.path.isfile(model.path):
+        model = job_model(job)          # a worker on another machine (Dask): its own cache
     if mask is None:
-        return api.photo_subject(photo, job.subject)
+        return api.photo_subject(photo, job.subject, model=model)
     with _as_file(mask, job.subject) as f:
-        return api.photo_subject(photo, f)
+        return api.photo_subject(photo, f, model=model)
 
 
-def _puzzle_files(job: Job, data: bytes, key, template, mask=None):
+def _puzzle_files(job: Job, data: bytes, key, template, mask=None, model=None):
     """Trace the job's photo once: (outcome, PDF bytes, sidecar text) of each puzzle."""
     from .. import api
     from ..puzzle.layout import puzzle_to_dict
@@ -89,7 +92,7 @@ def _puzzle_files(job: Job, data: bytes, key, template, mask=None):
     params = api.params_from(job.sets, job.levels)
     drawing = api.trace(_load(job, data), params, job.start, job.end, job.work_size)
     plans, span = _plans(job, drawing, template)
-    subject = _subject(job, drawing.photo, mask)
+    subject = _subject(job, drawing.photo, mask, model)
     files = []
     for name, level, difficulty, title in plans:
         puzzle = api.make_puzzle(drawing, level, job.dots, difficulty, template, title,
@@ -105,7 +108,8 @@ def _puzzle_files(job: Job, data: bytes, key, template, mask=None):
     return files
 
 
-def make_files(job: Job, data: bytes, key: str, template, mask: bytes | None = None) -> list:
+def make_files(job: Job, data: bytes, key: str, template, mask: bytes | None = None,
+               model=None) -> list:
     """Make a job's puzzles from its photo's bytes (in a worker); never raises for a bad photo.
 
     With ``all_levels`` one drawing gives a puzzle at every detail level, all over the same
@@ -122,6 +126,9 @@ def make_files(job: Job, data: bytes, key: str, template, mask: bytes | None = N
         The job's template, loaded by the caller (a template file may be the caller's only).
     mask : bytes, optional
         The bytes of the job's subject mask file, when its ``subject`` is one.
+    model : SubjectModel, optional
+        The job's model, resolved by the caller (:func:`~.jobs.job_model`); None: the
+        shipped one. A worker where its file is not (another machine) resolves it there.
 
     Returns
     -------
@@ -130,7 +137,7 @@ def make_files(job: Job, data: bytes, key: str, template, mask: bytes | None = N
     """
     t0 = time.perf_counter()
     try:
-        files = _puzzle_files(job, data, key, template, mask)
+        files = _puzzle_files(job, data, key, template, mask, model)
         for o, _, _ in files:
             o.seconds = (time.perf_counter() - t0) / len(files)
         return files
@@ -158,12 +165,13 @@ def _task(job: Job, outdir, force):
     try:
         template = load_template(job.template)
         mask = _mask_bytes(job.subject)
+        model = job_model(job)                         # resolved once, before the pool
         data = Path(job.photo).read_bytes()            # read now, not up front
     except DotpuzzleError as e:
         return _failed(job, str(e)), None
     except OSError as e:
         return _failed(job, _unreadable(job.photo, e)), None
-    return None, (job, data, key, template, mask)
+    return None, (job, data, key, template, mask, model)
 
 
 def _mask_bytes(subject):
@@ -299,7 +307,14 @@ def _pool_context():
     return multiprocessing.get_context("forkserver" if started else None)
 
 
-def run_jobs(jobs, outdir, jobs_n=None, force=False, progress=None):
+def warm_worker(models=()):
+    """A worker's start: the models' sessions loaded once, before its first job."""
+    from .. import api
+    for m in models:
+        api.warm_subject_model(m)
+
+
+def run_jobs(jobs, outdir, jobs_n=None, force=False, progress=None, models=()):
     """Make every job, ``jobs_n`` processes at a time (default: one per CPU).
 
     Parameters
@@ -312,6 +327,9 @@ def run_jobs(jobs, outdir, jobs_n=None, force=False, progress=None):
         Redo puzzles already made.
     progress : callable, optional
         ``progress(outcome, done, total)`` as each puzzle is made, skipped or fails.
+    models : tuple of SubjectModel
+        The models the jobs use (:func:`~.run.fetch_models`): each worker loads their
+        sessions once, as it starts.
 
     Returns
     -------
@@ -328,7 +346,7 @@ def run_jobs(jobs, outdir, jobs_n=None, force=False, progress=None):
             outcomes.append(make_one(job, outdir, force))
             done(outcomes[-1])
     else:
-        with ProcessPoolExecutor(max_workers=min(n, len(jobs)),
-                                 mp_context=_pool_context()) as pool:
+        with ProcessPoolExecutor(max_workers=min(n, len(jobs)), mp_context=_pool_context(),
+                                 initializer=warm_worker, initargs=(tuple(models),)) as pool:
             outcomes = run_on(pool, jobs, outdir, force, done, window=2 * n)
     return [o for outs in outcomes for o in outs]

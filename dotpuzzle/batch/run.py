@@ -6,7 +6,7 @@ from dataclasses import replace
 
 from ..errors import UsageError
 from . import cluster
-from .jobs import Job, find_photos, name_jobs
+from .jobs import Job, find_photos, job_model, name_jobs
 from .manifest import read_manifest
 from .pool import run_jobs
 from .report import Report, write_book
@@ -66,7 +66,34 @@ def check_job(job: Job):
                            work_size=job.work_size, level=job.level, dots=job.dots,
                            difficulty=job.difficulty, template=job.template, title=job.title,
                            page=job.page, orientation=job.orientation, start=job.start,
-                           end=job.end, seed=job.seed, subject=job.subject, jumps=job.jumps)
+                           end=job.end, seed=job.seed, subject=job.subject, jumps=job.jumps,
+                           subject_model=job.subject_model)
+
+
+def fetch_models(jobs) -> tuple:
+    """Every model the jobs find subjects with, resolved here before any worker starts (a
+    known model is downloaded once, here, not in each worker); the workers load them.
+
+    Raises
+    ------
+    UsageError
+        ``param="subject_model"``: a model that cannot be downloaded or differs from its
+        published sha256.
+    """
+    from ..subject.zoo import shipped_model
+    models = {}
+    for job in jobs:
+        m = job_model(job)
+        if m is None and job.subject_model is None and _finds(job):
+            m = shipped_model()
+        if m is not None:
+            models[m.path] = m
+    return tuple(models.values())
+
+
+def _finds(job: Job) -> bool:
+    from .. import api
+    return api.subject_spec(job.subject)[0] in ("auto", "rect")
 
 
 def make_batch(jobs, outdir, *, jobs_n=None, force=False, book=None,
@@ -109,18 +136,20 @@ def make_batch(jobs, outdir, *, jobs_n=None, force=False, book=None,
     Raises
     ------
     UsageError
-        A bad outdir or book path, a book of no puzzle, or a scheduler that cannot be used
-        (``param="scheduler"``).
+        A bad outdir or book path, a book of no puzzle, a scheduler that cannot be used
+        (``param="scheduler"``), or a model that cannot be had (``param="subject_model"``,
+        before any puzzle is made).
     """
     check_batch(outdir, book)
     if scheduler is not None and client is None:
         cluster.check_scheduler(scheduler)
     t0 = time.perf_counter()
+    models = fetch_models(jobs)
     if client is not None or scheduler is not None:
         outcomes = cluster.run_batch(jobs, str(outdir), scheduler, client, jobs_n, force,
                                      progress, on_client)
     else:
-        outcomes = run_jobs(jobs, str(outdir), jobs_n, force, progress)
+        outcomes = run_jobs(jobs, str(outdir), jobs_n, force, progress, models)
     elapsed = time.perf_counter() - t0
     pages = write_book(book, str(outdir), outcomes, book_title, cover) if book else None
     report = Report(str(outdir), elapsed, tuple(outcomes), book and str(book), pages)

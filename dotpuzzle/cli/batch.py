@@ -20,7 +20,8 @@ def _defaults(args):
                dots=args.dots, template=args.template, page=args.page,
                orientation=args.orientation, start=args.start, end=args.end, seed=args.seed,
                work_size=args.work_size, sets=sets, levels=args.levels,
-               all_levels=args.all_levels, subject=args.subject, jumps=args.jumps)
+               all_levels=args.all_levels, subject=args.subject, jumps=args.jumps,
+               subject_model=args.subject_model)
 
 
 def _log(o, done, total):

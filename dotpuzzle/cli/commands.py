@@ -121,7 +121,7 @@ def cmd_make(args):
         dots=args.dots, difficulty=args.difficulty, template=args.template, title=args.title,
         page=args.page, orientation=args.orientation, start=args.start, end=args.end,
         seed=args.seed, subject=args.subject, jumps=args.jumps,
-        keep_filtered=bool(args.debug_dir))
+        subject_model=args.subject_model, keep_filtered=bool(args.debug_dir))
     if puzzle.subject.get("fallback"):
         why = puzzle.subject["reason"]
         why = why if why.startswith("no clear subject") else f"no clear subject ({why})"
@@ -149,4 +149,4 @@ def cmd_serve(args):
     if web.missing():
         raise UsageError(web.INSTALL_HINT)
     return web.serve(args.host, args.port, args.workers, work_size=args.work_size,
-                     sets=tuple(args.set), paper=args.paper)
+                     sets=tuple(args.set), paper=args.paper, subject_model=args.subject_model)

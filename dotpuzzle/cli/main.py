@@ -31,7 +31,10 @@ COMMANDS = {
                "book_title", *PUZZLE, *LINE, *COMMON),
               {"output": dict(required=True, metavar="OUTDIR")}),
     "serve": (commands.cmd_serve, "the web page for teachers on http://HOST:PORT/",
-              ("host", "port", "workers", "work_size", "set", "paper"), {}),
+              ("host", "port", "workers", "subject_model", "work_size", "set", "paper"),
+              {"subject_model": dict(help="the model the page's puzzles find their subject "
+                                          "with (default the shipped one; a known name is "
+                                          "downloaded now, never by a request)")}),
 }
 
 # The library's names for what the command line calls otherwise (the rest: --name).

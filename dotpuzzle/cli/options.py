@@ -60,6 +60,11 @@ OPTIONS = {
                     help="what the puzzle draws: the photo's main subject (auto, the default), "
                          "the whole photo (all), the subject inside a rectangle (photo px), "
                          "or a mask image (white = subject)"),
+    "subject_model": _opt("--subject-model", metavar="NAME|FILE.onnx",
+                          help="the model auto and a rectangle find the subject with: the "
+                               "shipped one (the default), a known name (u2netp, "
+                               "isnet-general-use: downloaded once into your cache) or an "
+                               "ONNX file"),
     "jumps": _opt("--jumps", choices=("draw", "lift"), default="draw",
                   help="between contours the solver draws on (draw, the default) or lifts the "
                        "pencil (lift: the dot after a jump is ringed)"),
@@ -110,7 +115,7 @@ OPTIONS = {
 
 LINE = ("start", "end", "seed")
 PUZZLE = ("level", ("dots", "difficulty"), "page", "orientation", "template", "title",
-          "subject", "jumps")
+          "subject", "subject_model", "jumps")
 COMMON = ("work_size", "set", "paper", "levels", "json", "debug_dir")
 
 

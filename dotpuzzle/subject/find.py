@@ -89,7 +89,7 @@ def _subject(mask, mode, fallback=False, reason=""):
 def find_subject(image: np.ndarray, mode: str = "auto", *, rect=None, mask=None,
                  size: int = SIZE, segments: int = SEGMENTS, iterations: int = ITERATIONS,
                  gamma: float | None = None, prior: float | None = None,
-                 pixel_iterations: int = PIXEL_ITERATIONS) -> Subject:
+                 pixel_iterations: int = PIXEL_ITERATIONS, model=None) -> Subject:
     """The subject of a photo.
 
     Parameters
@@ -111,6 +111,9 @@ def find_subject(image: np.ndarray, mode: str = "auto", *, rect=None, mask=None,
         Superpixels, GrabCut iterations (on superpixels), smoothness weight (default
         ``GAMMA``, ``RECT_GAMMA`` in a rectangle), saliency-prior weight (``PRIOR``,
         ``RECT_PRIOR``), GrabCut iterations on pixels.
+    model : SubjectModel, optional
+        The salient-object model of ``auto`` and ``rect`` (:mod:`.zoo`); None: the shipped
+        one.
 
     Returns
     -------

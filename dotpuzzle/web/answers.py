@@ -84,10 +84,11 @@ def photo(form, name="photo"):
     return f
 
 
-def parse(form, known=opt.FIELDS, sets=()):
+def parse(form, known=opt.FIELDS, sets=(), model=None):
     mask = form.file("mask")
     fields = {k: v for k, v in form.fields.items() if k not in opt.BOOK_FIELDS}
-    return opt.parse(fields, has_mask=mask is not None, known=known, sets=sets), mask
+    return opt.parse(fields, has_mask=mask is not None, known=known, sets=sets,
+                     model=model), mask
 
 
 async def answer(request, work, max_bytes=None, max_files=2):

@@ -59,7 +59,8 @@ async def puzzle(request: Request):
     async def work(form, folder):
         fmt, page = ans.query(request)
         photo = ans.photo(form)
-        opts, mask = ans.parse(form, sets=request.app.state.sets)
+        opts, mask = ans.parse(form, sets=request.app.state.sets,
+                               model=request.app.state.subject_model)
         out = await request.app.state.pool.run(
             "puzzle", str(photo.path), photo.name, opts, request.app.state.work_size, fmt, page,
             mask and str(mask.path), gone=request.is_disconnected)
@@ -75,7 +76,8 @@ async def preview(request: Request):
     """POST /api/preview: both pages as PNG data URLs, and the puzzle's summary."""
     async def work(form, folder):
         photo = ans.photo(form)
-        opts, mask = ans.parse(form, sets=request.app.state.sets)
+        opts, mask = ans.parse(form, sets=request.app.state.sets,
+                               model=request.app.state.subject_model)
         summary, pages = await request.app.state.pool.run(
             "preview", str(photo.path), photo.name, opts, request.app.state.work_size,
             mask and str(mask.path), gone=request.is_disconnected)
@@ -89,7 +91,8 @@ async def puzzle_set(request: Request):
     """POST /api/set: one photo at every detail level, easy to hard, in one PDF."""
     async def work(form, folder):
         photo = ans.photo(form)
-        opts, mask = ans.parse(form, opt.FIELDS + opt.BOOK_FIELDS, request.app.state.sets)
+        opts, mask = ans.parse(form, opt.FIELDS + opt.BOOK_FIELDS, request.app.state.sets,
+                               request.app.state.subject_model)
         title, cover = ans.book_fields(form)
         data = await request.app.state.pool.run(
             "puzzle_set", str(photo.path), photo.name, opts, request.app.state.work_size,
@@ -106,6 +109,7 @@ async def api_options(request: Request):
     """GET /api/options: what the form offers, so the page never hard-codes it."""
     from ..puzzle.template import DIFFICULTY_DOTS, builtin_names, load_template
     from ..puzzle.layout import MAX_DOTS
+    from ..subject.zoo import shipped_model
     st = request.app.state
     templates = []
     for name in builtin_names():
@@ -120,6 +124,8 @@ async def api_options(request: Request):
         "orientations": ["auto", "portrait", "landscape"], "jumps": list(opt.JUMPS),
         "levels": 3, "max_upload": st.max_upload, "max_book_photos": ans.MAX_BOOK_PHOTOS,
         "engine_takes": {k: opt.engine_takes(k) for k in ("subject", "jumps")},
+        "subject_models": opt.models_here(st.subject_model),
+        "subject_model": (st.subject_model or shipped_model()).name,
         "workers": st.pool.size})
 
 
@@ -186,7 +192,8 @@ class _LogAndHeaders:
 
 
 def create_app(workers=None, queue=None, timeout=60.0, work_size=1024, max_upload=MAX_UPLOAD,
-               tmp_root=None, allowed_hosts=None, warm=True, sets=(), paper=False) -> Starlette:
+               tmp_root=None, allowed_hosts=None, warm=True, sets=(), paper=False,
+               subject_model=None) -> Starlette:
     """The web app (start it with uvicorn, or :func:`dotpuzzle.web.serve`).
 
     Parameters
@@ -200,6 +207,10 @@ def create_app(workers=None, queue=None, timeout=60.0, work_size=1024, max_uploa
     paper : bool
         The paper's parameters and algorithms for every puzzle (``--paper``, docs/paper.md):
         :func:`dotpuzzle.params.paper_sets` go before ``sets``, which still win.
+    subject_model : str or SubjectModel, optional
+        The model every puzzle finds its subject with (``--subject-model``; default the
+        shipped one): resolved, and a known one downloaded, here, before the workers start
+        (each loads it as it starts); a request never downloads.
     max_upload : int
         Bytes one request may upload.
     tmp_root : path, optional
@@ -210,9 +221,11 @@ def create_app(workers=None, queue=None, timeout=60.0, work_size=1024, max_uploa
     """
     from .. import api
     from ..params import paper_sets
+    from ..subject.zoo import resolve_model
     sets = (paper_sets() if paper else ()) + tuple(sets)
     api.params_from(sets)                    # a bad --set is refused before anything starts
-    pool = Pool(workers, queue, timeout, warm)
+    model = None if subject_model is None else resolve_model(subject_model)
+    pool = Pool(workers, queue, timeout, warm, models=() if model is None else (model,))
 
     @contextlib.asynccontextmanager
     async def lifespan(app):
@@ -239,6 +252,7 @@ def create_app(workers=None, queue=None, timeout=60.0, work_size=1024, max_uploa
     app.state.pool = pool
     app.state.work_size = int(work_size)
     app.state.sets = tuple(sets)
+    app.state.subject_model = model
     app.state.max_upload = int(max_upload)
     app.state.static = {name: _static_text(name) for name in STATIC}
     app.add_middleware(_LogAndHeaders, allowed_hosts=allowed_hosts)

@@ -102,7 +102,7 @@ async def book(request):
     try:
         form = await read_form(request, folder, web.MAX_BOOK_UPLOAD, web.MAX_BOOK_PHOTOS + 1)
         photos = _photos(form, st.max_upload)
-        opts, _ = web.parse(form, opt.FIELDS + opt.BOOK_FIELDS, st.sets)
+        opts, _ = web.parse(form, opt.FIELDS + opt.BOOK_FIELDS, st.sets, st.subject_model)
         title, cover = web.book_fields(form)
         events = _events(st.pool, photos, opts, st.work_size, folder, title, cover)
         if "application/x-ndjson" in request.headers.get("accept", ""):

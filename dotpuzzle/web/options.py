@@ -4,7 +4,9 @@ Values are strings as the command line takes them (``dots=75``, ``start=120,80``
 ``subject=10,20,300,400``). A bad one raises :class:`~dotpuzzle.errors.UsageError` whose
 ``param`` is the form field's name, so the page can show the message next to that field.
 Templates are taken by built-in name only and a mask only as an uploaded file: nothing the
-client sends names a path on the server.
+client sends names a path on the server. A ``subject_model`` names a model already on the
+server (the shipped one, the server's ``--subject-model``, a known one in its cache): a
+request never starts a download.
 """
 from __future__ import annotations
 
@@ -16,7 +18,7 @@ from ..errors import UsageError
 
 #: The fields of ``POST /api/puzzle`` besides the photo (CONTRACT.md, the web page).
 FIELDS = ("difficulty", "dots", "level", "levels", "page", "orientation", "template", "title",
-          "subject", "start", "end", "seed", "jumps")
+          "subject", "subject_model", "start", "end", "seed", "jumps")
 #: Extra fields of ``POST /api/book``.
 BOOK_FIELDS = ("book_title", "cover")
 SUBJECTS = ("auto", "all")
@@ -34,6 +36,7 @@ class Options:
     sets: tuple = ()                # the server's --set overrides, NAME=VALUE
     subject: str | None = None      # auto, all, "x0,y0,x1,y1" or "mask"
     jumps: str | None = None
+    subject_model: object = None    # a SubjectModel (the server's), a name on the server
 
 
 def _text(fields, name):
@@ -108,10 +111,32 @@ def _template(fields):
     return name
 
 
-def parse(fields: dict, has_mask: bool = False, known=FIELDS, sets=()) -> Options:
+def models_here(model=None) -> list:
+    """The names a form's ``subject_model`` may give: the known models on this server
+    (:func:`~dotpuzzle.subject.zoo.available`) and the server's own ``model``."""
+    from ..subject.zoo import available
+    names = available()
+    return names + [model.name] if model is not None and model.name not in names else names
+
+
+def _model(fields, model):
+    """The form's ``subject_model``: a name of :func:`models_here`, or the server's."""
+    text = _text(fields, "subject_model")
+    if text is None or (model is not None and text == model.name):
+        return model
+    here = models_here(model)
+    if text not in here:
+        raise UsageError(f"not a model on this server (choose {', '.join(here)})",
+                         param="subject_model", value=text)
+    return text
+
+
+def parse(fields: dict, has_mask: bool = False, known=FIELDS, sets=(), model=None) -> Options:
     """Check the form's fields and turn them into :class:`Options`.
 
-    ``sets`` are the server's parameter overrides (``dotpuzzle serve --set NAME=VALUE``).
+    ``sets`` are the server's parameter overrides (``dotpuzzle serve --set NAME=VALUE``),
+    ``model`` its :class:`~dotpuzzle.subject.zoo.SubjectModel` (``--subject-model``; None:
+    the shipped one).
 
     Raises
     ------
@@ -142,7 +167,8 @@ def parse(fields: dict, has_mask: bool = False, known=FIELDS, sets=()) -> Option
         "seed": _int(fields, "seed", 0) or 0,       # the engine's generators take 0 and up
     }
     opts = Options(make=make, levels=_int(fields, "levels", 1, MAX_LEVELS), sets=tuple(sets),
-                   subject=_subject(fields, has_mask), jumps=_choice(fields, "jumps", JUMPS))
+                   subject=_subject(fields, has_mask), jumps=_choice(fields, "jumps", JUMPS),
+                   subject_model=_model(fields, model))
     api.check_make_options(params=params(opts), **make)
     return opts
 
@@ -173,4 +199,14 @@ def make_kwargs(opts: Options, mask_path=None) -> dict:
         kw["subject"] = str(mask_path) if opts.subject == "mask" else opts.subject
     if opts.jumps is not None and engine_takes("jumps"):
         kw["jumps"] = opts.jumps
+    if opts.subject_model is not None:
+        kw["subject_model"] = model_of(opts)
     return kw
+
+
+def model_of(opts: Options):
+    """The :class:`~dotpuzzle.subject.zoo.SubjectModel` of these options (None: the shipped
+    one), never downloaded: a name is one already in the server's cache."""
+    from ..subject.zoo import resolve_model
+    m = opts.subject_model
+    return None if m is None else resolve_model(m, download=False)

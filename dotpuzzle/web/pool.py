@@ -69,14 +69,15 @@ def default_workers() -> int:
     return max(1, min(MAX_WORKERS, n))
 
 
-def _worker_main(conn, warm: bool):
-    """A worker's loop: ``(name, args, kwargs)`` in, ``("ok", result)`` or an error out."""
+def _worker_main(conn, warm: bool, models=()):
+    """A worker's loop: ``(name, args, kwargs)`` in, ``("ok", result)`` or an error out;
+    warm: the engine and the ``models``' sessions loaded before the first job."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)     # the server stops its workers itself
     from ..errors import DotpuzzleError, InputError
     from . import work
     if warm:
         with contextlib.suppress(Exception):
-            work.warm_up()
+            work.warm_up(models)
     while True:
         try:
             if not conn.poll(60):
@@ -105,9 +106,9 @@ def _worker_main(conn, warm: bool):
 
 
 class _Worker:
-    def __init__(self, ctx, warm):
+    def __init__(self, ctx, warm, models=()):
         self.conn, child = ctx.Pipe()
-        self.proc = ctx.Process(target=_worker_main, args=(child, warm), daemon=True,
+        self.proc = ctx.Process(target=_worker_main, args=(child, warm, models), daemon=True,
                                 name="dotpuzzle-worker")
         self.proc.start()
         child.close()
@@ -167,14 +168,17 @@ class Pool:
         Seconds one job may run before its worker is stopped and replaced.
     warm : bool
         Warm each worker's kernels on a tiny picture before its first job.
+    models : tuple of SubjectModel
+        The models besides the shipped one whose sessions each worker loads as it warms.
     """
 
     def __init__(self, workers: int | None = None, queue: int | None = None,
-                 timeout: float = 60.0, warm: bool = True):
+                 timeout: float = 60.0, warm: bool = True, models=()):
         self.size = max(1, int(workers or default_workers()))
         self.queue = 2 * self.size if queue is None else max(0, int(queue))
         self.timeout = float(timeout)
         self.warm = warm
+        self.models = tuple(models)
         self.replaced = 0
         self._admitted = 0
         self._workers: list[_Worker] = []
@@ -191,7 +195,8 @@ class Pool:
         self._threads = ThreadPoolExecutor(self.size + 1, thread_name_prefix="dotpuzzle-pool")
         self._idle = asyncio.LifoQueue()     # the worker used last: its caches are warm
         workers = await loop.run_in_executor(
-            self._threads, lambda: [_Worker(self._ctx, self.warm) for _ in range(self.size)])
+            self._threads,
+            lambda: [_Worker(self._ctx, self.warm, self.models) for _ in range(self.size)])
         self._workers = workers
         for w in workers:
             self._idle.put_nowait(w)
@@ -287,7 +292,7 @@ class Pool:
 
         def swap():
             w.stop(kill=True)
-            return _Worker(self._ctx, self.warm)
+            return _Worker(self._ctx, self.warm, self.models)
         new = await loop.run_in_executor(self._threads, swap)
         self._workers = [new if x is w else x for x in self._workers]
         self.replaced += 1

@@ -50,24 +50,30 @@ def _logging():
 
 
 def serve(host: str = "127.0.0.1", port: int = 8000, workers: int | None = None,
-          work_size: int = 1024, timeout: float = 60.0, sets=(), paper: bool = False) -> int:
+          work_size: int = 1024, timeout: float = 60.0, sets=(), paper: bool = False,
+          subject_model=None) -> int:
     """Serve the page until interrupted; returns the exit status (0).
 
     ``paper``: every puzzle with the paper's parameters and algorithms (``--paper``,
-    docs/paper.md), ``sets`` still winning.
+    docs/paper.md), ``sets`` still winning. ``subject_model``: the model every puzzle finds
+    its subject with (``--subject-model``; a known one is downloaded now, before the port is
+    taken).
 
     Raises
     ------
     UsageError
-        A bad number of workers, or a port that cannot be bound.
+        A bad number of workers, a port that cannot be bound, or a model that cannot be had.
     """
     import uvicorn
 
     from .app import create_app
     from .. import api
+    from ..subject.zoo import resolve_model
     if workers is not None and not 1 <= workers <= MAX_WORKERS:
         raise UsageError(f"must lie in 1..{MAX_WORKERS}", param="workers", value=workers)
     api.params_from(sets, paper=paper)       # a bad --set: one line, before the port is taken
+    if subject_model is not None:
+        subject_model = resolve_model(subject_model)     # downloaded now, never by a request
     _check_port(host, port)
     _logging()
     loopback = is_loopback(host)
@@ -76,7 +82,7 @@ def serve(host: str = "127.0.0.1", port: int = 8000, workers: int | None = None,
               f"login, so anyone who can reach it can use it", file=sys.stderr)
     app = create_app(workers=workers or default_workers(), work_size=work_size, timeout=timeout,
                      allowed_hosts=LOOPBACK_NAMES if loopback else None, sets=sets,
-                     paper=paper)
+                     paper=paper, subject_model=subject_model)
     shown = f"[{host}]" if ":" in host else host
     print(f"dotpuzzle: the page is on http://{shown}:{port}/ (Ctrl+C stops it)", file=sys.stderr,
           flush=True)

@@ -77,7 +77,7 @@ def _make(path, name, opts, work_size, mask=None):
 #: takes others (a newer engine), previews are made by make itself, uncached.
 _CACHED_MAKE = {"photo", "params", "work_size", "level", "dots", "difficulty", "template",
                 "title", "page", "orientation", "start", "end", "seed", "subject", "jumps",
-                "keep_filtered"}
+                "subject_model", "keep_filtered"}
 _DRAWINGS: dict = {}        # the last photos this worker traced: key -> (Drawing, subjects, t)
 _KEEP = 2
 #: Seconds a worker keeps a photo's drawing for the next preview of it (in memory only).
@@ -111,8 +111,9 @@ def _preview_make(path, name, opts, work_size, mask=None):
     if not cache_applies() or set(kw) - _CACHED_MAKE:
         return _make(path, name, opts, work_size, mask)
     key = (_digest(path), name, work_size, repr(kw["params"]), kw["start"], kw["end"])
-    subject = kw.get("subject", "auto")
+    subject, model = kw.get("subject", "auto"), kw.get("subject_model")
     skey = ("mask", _digest(mask)) if mask and opts.subject == "mask" else subject
+    skey = (skey, None if model is None else (model.name, model.path))
     forget()
     if key not in _DRAWINGS:
         drawing, pz = _make(path, name, opts, work_size, mask)
@@ -126,7 +127,8 @@ def _preview_make(path, name, opts, work_size, mask=None):
     m = opts.make
     tpl = api.check_make_options(work_size=work_size, **kw)
     if skey not in subjects:
-        subjects[skey] = api.photo_subject(drawing.photo, subject)
+        subjects[skey] = api.photo_subject(drawing.photo, subject,
+                                           api.model_for(model, subject))
     found = subjects[skey]
     drawing = dataclasses.replace(drawing, subject=found)
     title = m["title"] if m["title"] is not None else api.default_title(name)
@@ -177,7 +179,8 @@ def _batch_job(path, name, opts, work_size, key, all_levels=False):
     import dataclasses
     m = opts.make
     # subject and jumps as batch takes them, once its jobs do
-    extra = {k: v for k, v in (("subject", opts.subject), ("jumps", opts.jumps))
+    extra = {k: v for k, v in (("subject", opts.subject), ("jumps", opts.jumps),
+                               ("subject_model", _options.model_of(opts)))
              if v is not None and k in {f.name for f in dataclasses.fields(Job)}}
     return Job(**extra, photo=str(path), name=key, title=m["title"] or api.default_title(name),
                level=m["level"], difficulty=m["difficulty"], dots=m["dots"],
@@ -222,8 +225,9 @@ def puzzle_set(path, name, opts, work_size, folder, title, cover, mask=None):
     return book_pdf(folder, [o.name for o in outcomes], title, cover)
 
 
-def warm_up():
-    """Run the engine once on a tiny drawing: loads the compiled kernels and the fonts."""
+def warm_up(models=()):
+    """Run the engine once on a tiny drawing: loads the compiled kernels and the fonts, and
+    the sessions of the shipped model and of ``models`` (the server's)."""
     import numpy as np
     from ..image.load import photo_from_array
     img = np.full((96, 96), 0.9, np.float32)
@@ -234,6 +238,8 @@ def warm_up():
     _, pz = api.make(photo, work_size=0, dots=10)
     pdf_bytes(pz)
     png_bytes(pz, 20)
+    for m in (None, *models):
+        api.warm_subject_model(m)
 
 
 def sleep(seconds: float):
