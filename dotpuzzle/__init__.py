@@ -34,6 +34,7 @@ _LAZY = {
     "params": ("Params",),
     "puzzle.layout": ("Puzzle",),
     "puzzle.template": ("Template", "load_template"),
+    "subject.zoo": ("SubjectModel", "resolve_model"),
 }
 _WHERE = {name: module for module, names in _LAZY.items() for name in names}
 
@@ -53,6 +54,6 @@ def __dir__():
 
 __all__ = ["Params", "Photo", "load_photo", "photo_from_array", "Edges", "detect_edges",
            "Drawing", "trace", "Line", "Puzzle", "make", "check_make_options", "params_from",
-           "make_puzzle", "Template", "load_template",
+           "make_puzzle", "Template", "load_template", "SubjectModel", "resolve_model",
            "save_pdf", "save_svg", "save_png", "result_json", "save_json",
            "DotpuzzleError", "InputError", "UsageError", "__version__"]

@@ -87,6 +87,15 @@ def test_not_downloaded_and_no_download_allowed(tiny):
     assert e.value.param == "subject_model" and tiny[2] == []
 
 
+def test_no_download_allowed_refuses_a_corrupt_file(tiny):
+    entry, cache, hits = tiny
+    cache.mkdir()
+    (cache / "tiny.onnx").write_bytes(PAYLOAD[:-1] + b"?")
+    with pytest.raises(UsageError, match="not downloaded on this machine"):
+        zoo.resolve_model("tiny", download=False)
+    assert hits == []
+
+
 def test_hash_mismatch_is_refused_and_not_kept(tiny, monkeypatch):
     entry, cache, hits = tiny
     monkeypatch.setitem(zoo.KNOWN, "tiny", zoo.Published("tiny", "tiny.onnx", entry.bytes,
@@ -163,3 +172,176 @@ def test_onnx_file_is_checked(tmp_path):
     assert e.value.param == "subject_model" and "\n" not in str(e.value)
     with pytest.raises(UsageError, match="no such file"):
         zoo.resolve_model(str(tmp_path / "none.onnx"))
+
+
+# -- the command line -------------------------------------------------------------------
+
+def run(argv, capsys):
+    rc = main([str(a) for a in argv])
+    return rc, capsys.readouterr().err
+
+
+@pytest.fixture
+def served(monkeypatch, tmp_path, server):
+    """The shipped model's file served as the known model ``served``."""
+    root, url, hits = server
+    (root / "models").mkdir()
+    shipped = zoo.shipped_model()
+    shutil.copy(shipped.path, root / "models" / "served.onnx")
+    monkeypatch.setitem(zoo.KNOWN, "served", zoo.Published(
+        "served", "served.onnx", zoo.SHIPPED.bytes, zoo.SHIPPED.sha256, 320))
+    monkeypatch.setenv("DOTPUZZLE_MODELS_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv("DOTPUZZLE_MODELS_URL", url)
+    zoo._cached.cache_clear()
+    yield tmp_path / "cache", hits
+    zoo._cached.cache_clear()
+
+
+MAKE = ["make", SAMPLES / "chelsea.jpg", "--work-size", 256, "--dots", 30, "--seed", 2]
+
+
+def test_make_with_a_downloaded_model_and_a_model_file(served, tmp_path, capsys):
+    cache, hits = served
+    out = tmp_path / "p.pdf"
+    rc, err = run(MAKE + ["-o", out], capsys)
+    assert rc == 0, err
+    default = out.read_bytes()
+    # the same model downloaded by name (from loopback): downloaded once, the same bytes
+    rc, err = run(MAKE + ["-o", out, "--subject-model", "served", "--json", tmp_path / "j"],
+                  capsys)
+    assert rc == 0, err
+    assert out.read_bytes() == default and hits == ["/models/served.onnx"]
+    assert "downloading the model served" in err
+    rc, err = run(MAKE + ["-o", out, "--subject-model", "served"], capsys)
+    assert rc == 0 and len(hits) == 1 and "downloading" not in err
+    # the shipped file given as a file
+    copy = tmp_path / "net.onnx"
+    shutil.copy(zoo.shipped_model().path, copy)
+    rc, err = run(MAKE + ["-o", out, "--subject-model", copy], capsys)
+    assert rc == 0, err
+    assert out.read_bytes() == default
+
+
+def _refused(argv, capsys, tmp_path, *words):
+    out = tmp_path / "p.pdf"
+    rc, err = run(argv + ["-o", out], capsys)
+    assert rc == 2, err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("dotpuzzle: --subject-model ") and "Traceback" not in err
+    for w in words:
+        assert w in last
+    assert not out.exists()
+    return err
+
+
+def test_make_refuses_bad_models(served, tmp_path, capsys, monkeypatch):
+    cache, hits = served
+    _refused(MAKE + ["--subject-model", "u2net-huge"], capsys, tmp_path,
+             "unknown model", "isnet-general-use, served, u2netp, u2netp-d3")
+    notonnx = tmp_path / "notes.onnx"
+    notonnx.write_text("hello")
+    _refused(MAKE + ["--subject-model", notonnx], capsys, tmp_path, "not an ONNX model")
+    assert hits == []
+    monkeypatch.setitem(zoo.KNOWN, "served", zoo.Published(
+        "served", "served.onnx", zoo.SHIPPED.bytes, "f" * 64, 320))
+    _refused(MAKE + ["--subject-model", "served"], capsys, tmp_path,
+             "does not have the published sha256", "not kept")
+    assert hits == ["/models/served.onnx"] and not any(cache.glob("*"))
+    monkeypatch.setenv("DOTPUZZLE_MODELS_URL", f"http://127.0.0.1:{_closed_port()}")
+    _refused(MAKE + ["--subject-model", "served"], capsys, tmp_path,
+             "could not be downloaded", "needs no download")
+
+
+def test_all_needs_no_model_and_downloads_none(served, tmp_path, capsys, monkeypatch):
+    from dotpuzzle import api
+    cache, hits = served
+    assert api.model_for("served", "all") is None and hits == []
+    assert api.model_for("served", "10,10,50,50").name == "served" and len(hits) == 1
+    with pytest.raises(UsageError):
+        api.check_make_options(subject="all", subject_model="nope")
+
+
+# -- batch ------------------------------------------------------------------------------
+
+def test_manifest_column_and_fingerprint(served, tmp_path):
+    from dotpuzzle.batch import Job, read_manifest
+    cache, hits = served
+    shutil.copy(zoo.shipped_model().path, tmp_path / "mine.onnx")
+    other = tmp_path / "other.onnx"
+    other.write_bytes(open(zoo.shipped_model().path, "rb").read())
+    m = tmp_path / "m.csv"
+    m.write_text("photo,subject_model\na.jpg,served\nb.jpg,mine.onnx\nc.jpg,\n")
+    jobs = read_manifest(m, Job(photo=""))
+    assert [j.subject_model for j in jobs] == ["served", str(tmp_path / "mine.onnx"), None]
+    assert hits == []                                  # checked, not downloaded
+    m.write_text("photo,subject_model\na.jpg,u2net-huge\nb.jpg,nothere.onnx\n")
+    with pytest.raises(UsageError) as e:
+        read_manifest(m, Job(photo=""))
+    assert "row 2, subject_model: 'u2net-huge': unknown model" in e.value.message
+    assert "row 3, subject_model" in e.value.message and "no such file" in e.value.message
+    # the fingerprint holds the model by name and sha256: another model is made anew; the
+    # shipped one, by name or as a file, is the default's
+    base = Job(photo="a.jpg", name="a")
+    keys = {Job(photo="a.jpg", name="a", subject_model=s).key()
+            for s in ("served", "u2netp", "isnet-general-use")}
+    assert len(keys) == 3 and base.key() not in keys
+    assert Job(photo="a.jpg", name="a", subject_model="u2netp-d3").key() == base.key()
+    assert Job(photo="a.jpg", name="a", subject_model=str(other)).key() == base.key()
+    tweaked = tmp_path / "tweaked.onnx"
+    tweaked.write_bytes(other.read_bytes()[:-1] + b"\x00")
+    assert Job(photo="a.jpg", name="a", subject_model=str(tweaked)).key() != base.key()
+
+
+def test_batch_fetches_its_models_once_before_any_puzzle(served, tmp_path, monkeypatch):
+    from dotpuzzle.batch import Job, make_batch
+    from dotpuzzle.batch import run as batch_run
+    cache, hits = served
+    jobs = [Job(photo=str(SAMPLES / "chelsea.jpg"), name=n, subject_model="served", dots=30,
+                work_size=256) for n in ("a", "b")]
+    got = batch_run.fetch_models(jobs + [Job(photo="x.jpg", name="c", subject="all",
+                                             subject_model="u2netp")])
+    assert [m.name for m in got] == ["served"] and hits == ["/models/served.onnx"]
+    # offline: the batch stops before any puzzle, as a usage error
+    zoo._cached.cache_clear()
+    monkeypatch.setenv("DOTPUZZLE_MODELS_DIR", str(tmp_path / "empty"))
+    monkeypatch.setenv("DOTPUZZLE_MODELS_URL", f"http://127.0.0.1:{_closed_port()}")
+    with pytest.raises(UsageError, match="could not be downloaded"):
+        make_batch(jobs, tmp_path / "out")
+    assert not list((tmp_path / "out").glob("*.pdf"))
+
+
+# -- the web form -----------------------------------------------------------------------
+
+def test_web_form_names_only_models_already_here(served):
+    from dotpuzzle.web import options as opt
+    cache, hits = served
+    assert opt.parse({}).subject_model is None
+    assert opt.parse({"subject_model": "u2netp-d3"}).subject_model == "u2netp-d3"
+    for name in ("served", "u2netp", "/etc/passwd", "x.onnx"):      # not here: no download
+        with pytest.raises(UsageError, match="not a model on this server") as e:
+            opt.parse({"subject_model": name})
+        assert e.value.param == "subject_model"
+    assert hits == []
+    zoo.resolve_model("served")                       # as `serve --subject-model served` does
+    assert opt.parse({"subject_model": "served"}).subject_model == "served"
+    mine = zoo.shipped_model()
+    assert opt.parse({}, model=mine).subject_model == mine
+    kw = opt.make_kwargs(opt.parse({"subject_model": "served"}))
+    assert kw["subject_model"].name == "served" and len(hits) == 1
+
+
+def test_serve_with_a_model_lists_it_and_refuses_others(served, tmp_path):
+    from starlette.testclient import TestClient
+    from dotpuzzle.web import create_app
+    cache, hits = served
+    app = create_app(workers=1, warm=False, subject_model="served",      # downloaded here
+                     tmp_root=str(tmp_path))
+    assert hits == ["/models/served.onnx"] and app.state.subject_model.name == "served"
+    with TestClient(app) as client:
+        got = client.get("/api/options").json()
+        assert got["subject_model"] == "served"
+        assert got["subject_models"] == ["served", "u2netp-d3"]
+        r = client.post("/api/puzzle", files={"photo": ("cat.jpg", b"x" * 100, "image/jpeg")},
+                        data={"subject_model": "isnet-general-use"})
+    assert r.status_code == 400 and r.json()["field"] == "subject_model"
+    assert "choose served, u2netp-d3" in r.json()["error"] and len(hits) == 1

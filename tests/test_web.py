@@ -544,7 +544,10 @@ def test_serve_command(monkeypatch, capsys):
     monkeypatch.setattr(web, "serve", lambda *a, **k: calls.append((a, k)) or 0)
     assert cli(["serve", "--host", "0.0.0.0", "--port", "8123", "--workers", "2",
                 "--work-size", "512", "--set", "alpha=5"]) == 0
-    assert calls == [(("0.0.0.0", 8123, 2), {"work_size": 512, "sets": ("alpha=5",), "paper": False})]
+    assert calls == [(("0.0.0.0", 8123, 2), {"work_size": 512, "sets": ("alpha=5",), "paper": False,
+                                             "subject_model": None})]
+    assert cli(["serve", "--subject-model", "u2netp"]) == 0
+    assert calls[-1][1]["subject_model"] == "u2netp"
     monkeypatch.setattr(web, "missing", lambda: ["starlette"])
     assert cli(["serve"]) == 2
     assert capsys.readouterr().err == \

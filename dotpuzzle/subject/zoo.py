@@ -196,10 +196,13 @@ def _cached(entry: Published, folder: str, base: str, download: bool) -> Subject
     """A known model's file in the cache, downloaded there first if need be (once a process:
     pooch checks the sha256 of a file it finds, which reads it)."""
     path = Path(folder) / entry.file
-    if not download and not path.is_file():
+    if download:
+        got = _download(entry, folder, f"{base}/{entry.file}")
+    elif path.is_file() and file_sha256(path) == entry.sha256:
+        got = str(path)
+    else:                               # never fetched here (pooch would fetch it again)
         raise UsageError(f"not downloaded on this machine (available: {available_names()})",
                          param="subject_model", value=entry.name)
-    got = _download(entry, folder, f"{base}/{entry.file}")
     return SubjectModel(entry.name, got, entry.size, entry.mean, entry.std, entry.sha256)
 
 
