@@ -753,15 +753,15 @@ def model_for(spec=None, subject="auto"):
 def warm_subject_model(model=None):
     """Load ``model``'s inference session now (None: the shipped model's), so that the first
     photo of a batch or server worker does not wait for it: what the workers call as they
-    start. The session is the subject stage's (``dotpuzzle.subject.model``); until that
-    module is there, this hook does nothing."""
+    start. The session is the subject stage's (``dotpuzzle.subject.model.session``, one per
+    model file and process); until that module is there, this hook does nothing."""
     import importlib
     try:
         stage = importlib.import_module("dotpuzzle.subject.model")
     except ImportError:
         return None
     load = getattr(stage, "session", None)
-    return None if load is None else load(model or shipped_model())
+    return None if load is None else load(str((model or shipped_model()).path))
 
 
 def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int | None = None,

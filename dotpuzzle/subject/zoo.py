@@ -325,6 +325,7 @@ def _input_side(path: str, given: str):
 
     opts = ort.SessionOptions()
     opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_DISABLE_ALL
+    opts.intra_op_num_threads = opts.inter_op_num_threads = 1   # no threads: batch forks after
     opts.log_severity_level = 3
     try:
         sess = ort.InferenceSession(path, opts, providers=["CPUExecutionProvider"])
