@@ -286,6 +286,9 @@ def test_manifest_column_and_fingerprint(served, tmp_path):
             for s in ("served", "u2netp", "isnet-general-use")}
     assert len(keys) == 3 and base.key() not in keys
     assert Job(photo="a.jpg", name="a", subject_model="u2netp-d3").key() == base.key()
+    assert Job(photo="a.jpg", name="a", subject_model=zoo.shipped_model()).key() == base.key()
+    mine = zoo.SubjectModel("mine", str(tmp_path / "mine.onnx"), 320, (0.5,) * 3, (1.0,) * 3)
+    assert Job(photo="a.jpg", name="a", subject_model=mine).key() != base.key()   # the web's
     assert Job(photo="a.jpg", name="a", subject_model=str(other)).key() == base.key()
     tweaked = tmp_path / "tweaked.onnx"
     tweaked.write_bytes(other.read_bytes()[:-1] + b"\x00")

@@ -25,7 +25,7 @@ class Job:
     subject, jumps : str
         As :func:`dotpuzzle.api.make`: ``auto``, ``all``, ``X0,Y0,X1,Y1`` or a mask file (read
         by the caller and sent to the worker as bytes, as the photo); ``draw`` or ``lift``.
-    subject_model : str, optional
+    subject_model : str or SubjectModel, optional
         As :func:`dotpuzzle.api.make`: a known model's name or an ONNX file (default: the
         shipped model); resolved, and downloaded if need be, once per batch by the caller.
     sets : tuple of str
@@ -73,7 +73,8 @@ class Job:
         d.pop("row")
         # the model by its name and sha256 (a file's own, read once); the shipped one, the
         # default, adds nothing, so that the fingerprints of earlier batches hold
-        model = model_identity(d.pop("subject_model"))
+        d.pop("subject_model")               # (asdict made a SubjectModel given a dict)
+        model = model_identity(self.subject_model)
         if model is not None:
             d["subject_model"] = list(model)
         d["version"] = __version__

@@ -401,9 +401,10 @@ def file_sha256(path) -> str:
 
 
 def model_identity(spec) -> tuple | None:
-    """``(name, sha256)`` of the model a ``subject_model`` option names, without downloading
-    (a known name: its published sha256), for a batch's fingerprint; None for the shipped
-    model, the default."""
+    """What a batch's fingerprint holds of the model a ``subject_model`` option names, without
+    downloading: a known name's ``(name, sha256)`` (the published one), a file's or a
+    SubjectModel's ``(name, sha256, size, mean, std)``; None for the shipped model as it
+    ships (the default)."""
     kind, value = check_model(spec)
     if kind == "shipped":
         return None
@@ -411,4 +412,8 @@ def model_identity(spec) -> tuple | None:
         return value.name, value.sha256
     m = value if kind == "model" else file_model(value)
     digest = m.sha256 or file_sha256(m.path)
-    return None if digest == SHIPPED.sha256 else (m.name, digest)
+    ours = shipped_model()
+    if (digest, m.size, tuple(m.mean), tuple(m.std)) == \
+            (ours.sha256, ours.size, tuple(ours.mean), tuple(ours.std)):
+        return None
+    return m.name, digest, m.size, list(m.mean), list(m.std)
