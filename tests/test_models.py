@@ -348,3 +348,28 @@ def test_serve_with_a_model_lists_it_and_refuses_others(served, tmp_path):
                         data={"subject_model": "isnet-general-use"})
     assert r.status_code == 400 and r.json()["field"] == "subject_model"
     assert "choose served, u2netp-d3" in r.json()["error"] and len(hits) == 1
+
+
+def test_a_downloaded_model_runs(served):
+    # the file fetched from loopback is the model: onnxruntime runs it, a saliency map out
+    import numpy as np
+    import onnxruntime as ort
+    m = zoo.resolve_model("served")
+    sess = ort.InferenceSession(m.path, providers=["CPUExecutionProvider"])
+    x = np.zeros((1, 3, m.size, m.size), np.float32)
+    x[:, :, 100:220, 100:220] = 1.0
+    out = sess.run(None, {sess.get_inputs()[0].name: x})[0]
+    assert out.shape[-2:] == (m.size, m.size) and np.isfinite(out).all() and np.ptp(out) > 0
+
+
+def test_batch_refuses_a_bad_model_before_any_work(served, tmp_path, capsys, monkeypatch):
+    cache, hits = served
+    out = tmp_path / "out"
+    rc, err = run(["batch", SAMPLES / "chelsea.jpg", "-o", out, "--subject-model", "nope"],
+                  capsys)
+    assert rc == 2 and err.startswith("dotpuzzle: --subject-model nope: unknown model")
+    monkeypatch.setenv("DOTPUZZLE_MODELS_URL", f"http://127.0.0.1:{_closed_port()}")
+    rc, err = run(["batch", SAMPLES / "chelsea.jpg", "-o", out, "--subject-model", "served"],
+                  capsys)
+    assert rc == 2 and "could not be downloaded" in err.strip().splitlines()[-1]
+    assert not list(out.glob("*.pdf")) and not (out / "report.json").exists()
