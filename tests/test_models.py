@@ -373,3 +373,25 @@ def test_batch_refuses_a_bad_model_before_any_work(served, tmp_path, capsys, mon
                   capsys)
     assert rc == 2 and "could not be downloaded" in err.strip().splitlines()[-1]
     assert not list(out.glob("*.pdf")) and not (out / "report.json").exists()
+
+
+def test_workers_warm_the_sessions_of_their_models(monkeypatch, tmp_path):
+    # batch's and serve's workers call the subject stage's session(path) once as they start
+    import sys
+    import types
+    from dotpuzzle import api
+    from dotpuzzle.batch import pool
+    from dotpuzzle.web import work
+    loaded = []
+    stage = types.ModuleType("dotpuzzle.subject.model")
+    stage.session = loaded.append
+    monkeypatch.setitem(sys.modules, "dotpuzzle.subject.model", stage)
+    mine = zoo.SubjectModel("mine", str(tmp_path / "mine.onnx"))
+    pool.warm_worker((zoo.shipped_model(), mine))
+    assert loaded == [zoo.shipped_model().path, mine.path]
+    monkeypatch.setattr(api, "make", lambda *a, **k: (None, None))
+    monkeypatch.setattr(work, "pdf_bytes", lambda pz: b"")
+    monkeypatch.setattr(work, "png_bytes", lambda pz, dpi: b"")
+    loaded.clear()
+    work.warm_up((mine,))
+    assert loaded == [zoo.shipped_model().path, mine.path]
