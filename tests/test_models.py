@@ -23,6 +23,14 @@ class _Files(http.server.SimpleHTTPRequestHandler):
 
     def do_GET(self):
         self.hits.append(self.path)
+        if self.path.endswith("/cut.onnx"):         # the connection lost half-way
+            self.send_response(200)
+            self.send_header("Content-Length", str(len(PAYLOAD)))
+            self.end_headers()
+            self.wfile.write(PAYLOAD[:len(PAYLOAD) // 2])
+            self.wfile.flush()
+            self.close_connection = True
+            return
         super().do_GET()
 
     def log_message(self, *a):       # quiet
@@ -104,6 +112,15 @@ def test_hash_mismatch_is_refused_and_not_kept(tiny, monkeypatch):
         zoo.resolve_model("tiny")
     assert e.value.param == "subject_model" and hits == ["/models/tiny.onnx"]
     assert not cache.exists() or list(cache.iterdir()) == []
+
+
+def test_a_download_cut_short_is_refused_and_not_kept(tiny, monkeypatch):
+    entry, cache, hits = tiny
+    monkeypatch.setitem(zoo.KNOWN, "cut", zoo.Published("cut", "cut.onnx", entry.bytes,
+                                                        entry.sha256, 320))
+    with pytest.raises(UsageError, match="could not be .* connection was lost during the"):
+        zoo.resolve_model("cut")
+    assert hits == ["/models/cut.onnx"] and (not cache.exists() or not any(cache.iterdir()))
 
 
 def test_a_corrupt_cached_file_is_fetched_again(tiny):

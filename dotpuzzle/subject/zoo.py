@@ -244,6 +244,8 @@ def _why(e: Exception) -> str:
         return "timed out"
     if isinstance(e, requests.ConnectionError):
         return "cannot connect: offline?"
+    if isinstance(e, requests.exceptions.ChunkedEncodingError):
+        return "the connection was lost during the download"
     return (getattr(e, "strerror", None) or type(e).__name__)
 
 
