@@ -123,6 +123,13 @@ def test_a_download_cut_short_is_refused_and_not_kept(tiny, monkeypatch):
     assert hits == ["/models/cut.onnx"] and (not cache.exists() or not any(cache.iterdir()))
 
 
+def test_a_cache_that_cannot_be_written_is_said(tiny, monkeypatch, tmp_path):
+    (tmp_path / "file").write_text("not a folder")
+    monkeypatch.setenv("DOTPUZZLE_MODELS_DIR", str(tmp_path / "file" / "models"))
+    with pytest.raises(UsageError, match="cannot write into .*DOTPUZZLE_MODELS_DIR"):
+        zoo.resolve_model("tiny")
+
+
 def test_a_corrupt_cached_file_is_fetched_again(tiny):
     entry, cache, hits = tiny
     cache.mkdir()

@@ -228,10 +228,13 @@ def _download(entry: Published, folder: str, url: str) -> str:
         raise UsageError(f"the file downloaded from {url} does not have the published sha256 "
                          f"{entry.sha256[:12]}..., so it was not kept", param="subject_model",
                          value=entry.name) from None
-    except (requests.RequestException, OSError) as e:
-        why = _why(e)
-        raise UsageError(f"could not be downloaded from {url} ({why}); the default, shipped "
-                         f"model needs no download", param="subject_model",
+    except requests.RequestException as e:          # (an OSError too: caught first)
+        raise UsageError(f"could not be downloaded from {url} ({_why(e)}); the default, "
+                         f"shipped model needs no download", param="subject_model",
+                         value=entry.name) from None
+    except OSError as e:
+        raise UsageError(f"cannot write into {folder} ({e.strerror or e}); "
+                         f"DOTPUZZLE_MODELS_DIR chooses another folder", param="subject_model",
                          value=entry.name) from None
 
 
