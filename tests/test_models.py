@@ -168,7 +168,8 @@ def test_the_table_is_the_published_one():
     assert zoo.resolve_model(None) == zoo.resolve_model("") == zoo.resolve_model("u2netp-d3") \
         == shipped
     assert zoo.model_identity(None) is None and zoo.model_identity(shipped.path) is None
-    assert zoo.model_identity("u2netp") == ("u2netp", zoo.KNOWN["u2netp"].sha256)
+    assert zoo.model_identity("u2netp") == zoo.model_identity(" U2NetP ") == \
+        ("u2netp", zoo.KNOWN["u2netp"].sha256)
 
 
 def test_onnx_file_is_checked(tmp_path):

@@ -149,8 +149,9 @@ def check_model(spec):
     text = "" if spec is None else str(spec).strip()
     if not text:
         return "shipped", None
-    if text in KNOWN:
-        return ("shipped", None) if text == SHIPPED.name else ("known", KNOWN[text])
+    name = text.lower()
+    if name in KNOWN:
+        return ("shipped", None) if name == SHIPPED.name else ("known", KNOWN[name])
     if _is_file_spec(text) or os.path.isfile(text):
         file_model(text)
         return "file", text
