@@ -1,0 +1,98 @@
+"""A salient-object segmentation model run with onnxruntime on the CPU: the photo's saliency.
+
+The model (:class:`~.zoo.SubjectModel`: its ONNX file, input side, mean and std) sees the
+photo resized to its square input, scaled to [0, 1] and normalised per channel, CHW float32
+with a batch axis, as U²-Net (Qin et al. 2020) and IS-Net are trained; its first output,
+min-max normalised and resized back to the working image, is the saliency in [0, 1].
+
+One ``InferenceSession`` is made per model file and process and reused (:func:`session`):
+making one costs 0.1-0.3 s, more than a run, and batch and serve workers run many photos.
+It runs on **one intra-op thread**: that is the speed target's condition, the machines that
+run batch or serve have a worker per core already, and one thread makes the run's floating
+point order, so its bytes, the same on every machine load (onnxruntime's CPU kernels split
+work by thread count).
+"""
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+from PIL import Image
+
+from .zoo import SubjectModel, shipped_model
+
+#: onnxruntime's intra-op threads (see the module's docstring)
+THREADS = 1
+
+
+def available() -> bool:
+    """True when onnxruntime can be imported (else the classical stage runs instead)."""
+    try:
+        import onnxruntime  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+@functools.lru_cache(maxsize=4)
+def session(path: str):
+    """The onnxruntime ``InferenceSession`` of the model file ``path``, made once a process.
+
+    Raises
+    ------
+    ImportError
+        When onnxruntime is not installed.
+    """
+    import onnxruntime as ort
+
+    options = ort.SessionOptions()
+    options.intra_op_num_threads = THREADS
+    options.inter_op_num_threads = 1
+    options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+    options.log_severity_level = 3          # no warnings on stderr about unused initialisers
+    return ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
+
+
+def _resize(plane: np.ndarray, size: tuple[int, int], method) -> np.ndarray:
+    """One float plane resized to ``size`` (W, H) with Pillow's ``method``."""
+    im = Image.fromarray(np.ascontiguousarray(plane, np.float32))
+    return np.asarray(im.resize(size, method), np.float32)
+
+
+def model_input(image: np.ndarray, model: SubjectModel) -> np.ndarray:
+    """The model's input: ``image`` resized to its square side (box filter when shrinking,
+    bilinear when growing, per channel in float), normalised, 1x3xSxS float32."""
+    side = model.size
+    h, w = image.shape[:2]
+    method = Image.BOX if side <= min(h, w) else Image.BILINEAR
+    planes = [_resize(image[..., c], (side, side), method) for c in range(3)]
+    x = np.clip(np.stack(planes), 0.0, 1.0)
+    mean = np.asarray(model.mean, np.float32)[:, None, None]
+    std = np.asarray(model.std, np.float32)[:, None, None]
+    return ((x - mean) / std)[None].astype(np.float32)
+
+
+def model_saliency(image: np.ndarray, model: SubjectModel | None = None) -> np.ndarray:
+    """The model's saliency of ``image``, in [0, 1], at the image's size.
+
+    Parameters
+    ----------
+    image : ndarray of float, shape (H, W, 3)
+        sRGB in [0, 1], the working image (or a crop of it).
+    model : SubjectModel, optional
+        Default: the shipped model (:func:`~.zoo.shipped_model`).
+
+    Returns
+    -------
+    ndarray of float32, shape (H, W)
+        The first output min-max normalised (all zero when it is flat), resized bilinearly.
+    """
+    model = shipped_model() if model is None else model
+    sess = session(str(model.path))
+    name = sess.get_inputs()[0].name
+    out = np.asarray(sess.run(None, {name: model_input(image, model)})[0], np.float32)
+    out = out.reshape(out.shape[-2:])
+    lo, hi = float(out.min()), float(out.max())
+    out = (out - lo) / (hi - lo) if hi > lo else np.zeros_like(out)
+    h, w = image.shape[:2]
+    return np.clip(_resize(out, (w, h), Image.BILINEAR), 0.0, 1.0)
