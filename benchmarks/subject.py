@@ -96,7 +96,10 @@ def _options(pairs):
     out = {}
     for p in pairs or []:
         k, v = p.split("=", 1)
-        out[k] = float(v) if "." in v else int(v)
+        try:
+            out[k] = float(v) if "." in v else int(v)
+        except ValueError:
+            out[k] = v              # method=saliency
     return out
 
 

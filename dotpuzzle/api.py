@@ -241,13 +241,18 @@ def default_title(path) -> str:
     return " ".join(w[:1].upper() + w[1:] for w in stem.split())
 
 
-def photo_subject(photo: Photo, subject="auto"):
+def photo_subject(photo: Photo, subject="auto", model=None, method: str = "model"):
     """The subject of a photo (:func:`~dotpuzzle.subject.find.find_subject`) from a
-    ``subject`` option (see :func:`subject_spec`), at the working size."""
+    ``subject`` option (see :func:`subject_spec`), at the working size.
+
+    ``model``: the :class:`~dotpuzzle.subject.zoo.SubjectModel` of ``auto`` and a rectangle
+    (None: the shipped one); ``method``: ``model`` or ``saliency`` (the classical stage),
+    as ``Params.subject_method``."""
     from .subject.find import find_subject
     from .subject.mask import load_mask
 
     mode, value = subject_spec(subject)
+    how = dict(method=method, model=model)
     if mode == "rect":
         (x0, y0), (x1, y1) = photo.to_work(value[:2]), photo.to_work(value[2:])
         h, w = photo.image.shape[:2]
@@ -255,10 +260,10 @@ def photo_subject(photo: Photo, subject="auto"):
         if box[2] - box[0] < 4 or box[3] - box[1] < 4:
             raise UsageError(f"outside the photo ({photo.width}x{photo.height} pixels)",
                              param="subject", value=",".join(f"{v:g}" for v in value))
-        return find_subject(photo.image, "rect", rect=box)
+        return find_subject(photo.image, "rect", rect=box, **how)
     if mode == "mask" and isinstance(value, str):
         value = load_mask(value, photo.image.shape[:2])
-    return find_subject(photo.image, mode, mask=value)
+    return find_subject(photo.image, mode, mask=value, **how)
 
 
 def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int | None = None,
@@ -337,6 +342,7 @@ def _with_subject(drawing: Drawing, subject) -> Drawing:
     """The drawing with its photo's subject found (timed as ``subject``)."""
     t = Timings()
     with t("subject"):
-        found = photo_subject(drawing.photo, subject)
+        found = photo_subject(drawing.photo, subject,
+                              method=drawing.params.subject_method)
     drawing.timings.update(t)
     return replace(drawing, subject=found)

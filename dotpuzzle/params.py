@@ -164,6 +164,10 @@ class Params:
                                     "contour on the page: a contour costs the dots of its "
                                     "polygon at this tolerance, and the subject's contours are "
                                     "chosen within K dots (mm)", "puzzle", 0.1, 20)
+    subject_method: str = _p("model", "", "how --subject auto and a rectangle find the mask: "
+                             "model (the salient-object model, --subject-model) or saliency "
+                             "(the classical saliency and graph cut, no model; also used when "
+                             "onnxruntime is missing)", "subject", choices=("model", "saliency"))
     outline_snap: float = _p(3.0, "", "how far a point of the subject mask's outline moves "
                              "onto the nearest FDoG line (px)", "puzzle", 0, 20)
     dot_placement: str = _p("shape", "", "shape: the K dots whose chords follow the line best "

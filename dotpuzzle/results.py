@@ -83,12 +83,12 @@ def result_json(drawing: Drawing, line: Line | None = None, puzzle=None, timings
 def subject_json(subject, photo: Photo) -> dict:
     """The contract's ``subject`` object: how the drawing's subject was chosen (photo px)."""
     if subject is None:
-        return {"mode": "all", "bbox": [0, 0, photo.width, photo.height], "area_share": 1.0,
-                "fallback": False}
+        return {"mode": "all", "method": "all", "bbox": [0, 0, photo.width, photo.height],
+                "area_share": 1.0, "fallback": False}
     x0, y0, x1, y1 = subject.bbox
     (a, b), (c, d) = photo.to_source(np.array([[x0, y0], [x1, y1]], float))
-    out = {"mode": subject.mode, "bbox": [int(round(a)), int(round(b)), int(round(c)),
-                                          int(round(d))],
+    out = {"mode": subject.mode, "method": subject.method,
+           "bbox": [int(round(a)), int(round(b)), int(round(c)), int(round(d))],
            "area_share": round(float(subject.area_share), 4), "fallback": bool(subject.fallback)}
     if subject.fallback:
         out["reason"] = subject.reason

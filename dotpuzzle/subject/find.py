@@ -1,7 +1,12 @@
 """The subject of a photo as a mask: found automatically, inside a rectangle, given, or all.
 
-:func:`find_subject` is the stage's entry point. In ``auto`` mode it runs, on a small copy of
-the photo (320 pixels long side by default; the mask is scaled back up):
+:func:`find_subject` is the stage's entry point. In ``auto`` mode with ``method="model"`` (the
+default) a salient-object model (:mod:`.model`) gives the saliency of the whole photo, then of
+the first mask's box, zoomed; their mean thresholded at 0.5 and cleaned is the mask, and the
+model's own confidence the verdict (:func:`.mask.judge_saliency`). In ``rect`` mode the model
+runs on the rectangle (cropped with a margin). Without onnxruntime, or with
+``method="saliency"``, the classical stage runs, on a small copy of the photo (320 pixels long
+side by default; the mask is scaled back up):
 
 1. SLIC superpixels (:mod:`.superpixels`);
 2. saliency: Zhu et al.'s boundary-connectivity optimisation, Zhang et al.'s minimum
@@ -15,6 +20,7 @@ the photo (320 pixels long side by default; the mask is scaled back up):
 """
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,11 +29,21 @@ from skimage.filters import threshold_otsu
 
 from ..errors import UsageError
 from ..image.lab import rgb_to_lab_planes
-from . import graphcut, saliency
-from .mask import Verdict, clean_mask, judge, resize_mask
+from . import graphcut, model as learned, saliency
+from .mask import Verdict, clean_mask, judge, judge_saliency, resize_mask
 from .superpixels import superpixels
+from .zoo import SubjectModel, shipped_model
 
 MODES = ("auto", "rect", "mask", "all")
+#: How ``auto`` and ``rect`` find the mask: the model, or the classical saliency + graph cut
+METHODS = ("model", "saliency")
+#: The model's mask: its saliency at least this
+THRESHOLD = 0.5
+#: The zoomed second pass of ``auto``: the first mask's box grown by this share of its width
+#: and height on each side (on the 40 val masks: mean IoU 0.790 -> 0.809, docs/subject.md)
+ZOOM_MARGIN = 0.15
+#: The crop the model sees in ``rect`` mode: the rectangle grown by this share of its size
+RECT_MARGIN = 0.1
 
 #: Long side of the image the stage computes on, pixels
 SIZE = 320
@@ -68,7 +84,11 @@ class Subject:
     reason : str
         Why it fell back, in words ("" otherwise).
     mode : str
-        ``"auto"``, ``"rect"``, ``"mask"`` or ``"all"``: how the mask was made.
+        ``"auto"``, ``"rect"``, ``"mask"`` or ``"all"``: how the subject was asked for.
+    method : str
+        What made the mask: ``"model:NAME"``, ``"saliency"`` (the classical stage),
+        ``"rect"`` (the rectangle itself, nothing found in it), ``"mask"`` (given) or
+        ``"all"`` (the whole photo, also after a fallback).
     """
 
     mask: np.ndarray
@@ -77,16 +97,37 @@ class Subject:
     fallback: bool
     reason: str
     mode: str
+    method: str = "all"
 
 
-def _subject(mask, mode, fallback=False, reason=""):
+def _subject(mask, mode, method, fallback=False, reason=""):
     ys, xs = np.nonzero(mask)
     bbox = (int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1)
     mask.setflags(write=False)
-    return Subject(mask, bbox, float(mask.mean()), fallback, reason, mode)
+    return Subject(mask, bbox, float(mask.mean()), fallback, reason, mode, method)
+
+
+_told = []
+
+
+def _method(method: str) -> str:
+    """``method``, or ``"saliency"`` when it is ``"model"`` and onnxruntime cannot be imported
+    (said once a process, in one line on stderr)."""
+    if method not in METHODS:
+        raise UsageError(f"must be one of {', '.join(METHODS)}", param="subject_method",
+                         value=method)
+    if method == "model" and not learned.available():
+        if not _told:
+            _told.append(True)
+            print("dotpuzzle: onnxruntime cannot be imported, so the subject is found by the "
+                  "classical saliency stage (pip install onnxruntime for the model)",
+                  file=sys.stderr, flush=True)
+        return "saliency"
+    return method
 
 
 def find_subject(image: np.ndarray, mode: str = "auto", *, rect=None, mask=None,
+                 method: str = "model", model: SubjectModel | None = None,
                  size: int = SIZE, segments: int = SEGMENTS, iterations: int = ITERATIONS,
                  gamma: float | None = None, prior: float | None = None,
                  pixel_iterations: int = PIXEL_ITERATIONS) -> Subject:
@@ -97,20 +138,25 @@ def find_subject(image: np.ndarray, mode: str = "auto", *, rect=None, mask=None,
     image : ndarray of float, shape (H, W, 3)
         sRGB in [0, 1], the working image.
     mode : {"auto", "rect", "mask", "all"}
-        ``auto``: found by saliency and graph cut, or the whole image (``fallback=True``)
-        when there is no clear subject. ``rect``: the subject inside ``rect``, found by graph
-        cut (GrabCut's classic use: the rectangle bounds it, it is not a crop).
-        ``mask``: ``mask`` scaled to the image. ``all``: the whole image (the paper's line).
+        ``auto``: found by the model (or the classical stage), or the whole image
+        (``fallback=True``) when there is no clear subject. ``rect``: the subject inside
+        ``rect`` (the rectangle bounds it, it is not a crop). ``mask``: ``mask`` scaled to
+        the image. ``all``: the whole image (the paper's line).
     rect : tuple of 4 numbers, optional
         ``(x0, y0, x1, y1)`` in working pixels, for ``rect``.
     mask : ndarray, optional
         Any size, True (or nonzero) on the subject, for ``mask``; see :func:`.load_mask`.
+    method : {"model", "saliency"}
+        ``model``: the salient-object model (:mod:`.model`); ``saliency``: the classical
+        saliency and graph cut, also used when onnxruntime cannot be imported.
+    model : SubjectModel, optional
+        The model of ``method="model"``; default the shipped one.
     size : int
-        Long side, in pixels, of the copy the stage computes on.
+        Long side, in pixels, of the copy the classical stage computes on.
     segments, iterations, gamma, prior, pixel_iterations
-        Superpixels, GrabCut iterations (on superpixels), smoothness weight (default
-        ``GAMMA``, ``RECT_GAMMA`` in a rectangle), saliency-prior weight (``PRIOR``,
-        ``RECT_PRIOR``), GrabCut iterations on pixels.
+        The classical stage's superpixels, GrabCut iterations (on superpixels), smoothness
+        weight (default ``GAMMA``, ``RECT_GAMMA`` in a rectangle), saliency-prior weight
+        (``PRIOR``, ``RECT_PRIOR``), GrabCut iterations on pixels.
 
     Returns
     -------
@@ -119,33 +165,78 @@ def find_subject(image: np.ndarray, mode: str = "auto", *, rect=None, mask=None,
     Raises
     ------
     UsageError
-        For an unknown mode, a missing or bad ``rect`` or ``mask``.
+        For an unknown mode or method, a missing or bad ``rect`` or ``mask``.
     """
     h, w = image.shape[:2]
     if mode not in MODES:
         raise UsageError(f"must be one of {', '.join(MODES)}", param="mode", value=mode)
     if mode == "all":
-        return _subject(np.ones((h, w), bool), "all")
+        return _subject(np.ones((h, w), bool), "all", "all")
     if mode == "mask":
-        return _subject(_given_mask(mask, (h, w)), "mask")
-    boxed = mode == "rect"
-    gamma = (RECT_GAMMA if boxed else GAMMA) if gamma is None else gamma
-    prior = (RECT_PRIOR if boxed else PRIOR) if prior is None else prior
-    options = dict(size=size, segments=segments, iterations=iterations, gamma=gamma,
-                   prior=prior, pixel_iterations=pixel_iterations)
-    if boxed:
-        box = _check_rect(rect, w, h)
-        found, verdict = subject_mask(image, rect=box, **options)
+        return _subject(_given_mask(mask, (h, w)), "mask", "mask")
+    box = _check_rect(rect, w, h) if mode == "rect" else None
+    method = _method(method)
+    if method == "model":
+        model = shipped_model() if model is None else model
+        found, verdict = model_mask(image, model, rect=box)
+        name = f"model:{model.name}"
+    else:
+        boxed = box is not None
+        found, verdict = subject_mask(
+            image, rect=box, size=size, segments=segments, iterations=iterations,
+            gamma=(RECT_GAMMA if boxed else GAMMA) if gamma is None else gamma,
+            prior=(RECT_PRIOR if boxed else PRIOR) if prior is None else prior,
+            pixel_iterations=pixel_iterations)
+        name = "saliency"
+    if box is not None:
         if found.any():
-            return _subject(found, "rect")
+            return _subject(found, "rect", name)
         filled = np.zeros((h, w), bool)
         filled[box[1]:box[3], box[0]:box[2]] = True
-        return _subject(filled, "rect", True, "no subject found inside the rectangle: "
+        return _subject(filled, "rect", "rect", True, "no subject found inside the rectangle: "
                         "the rectangle itself")
-    found, verdict = subject_mask(image, **options)
     if verdict.clear:
-        return _subject(found, "auto")
-    return _subject(np.ones((h, w), bool), "auto", True, verdict.reason)
+        return _subject(found, "auto", name)
+    return _subject(np.ones((h, w), bool), "auto", "all", True, verdict.reason)
+
+
+def model_mask(image: np.ndarray, model: SubjectModel, rect=None) -> tuple[np.ndarray, Verdict]:
+    """The model's subject mask, at the image's size, and whether it is a clear subject.
+
+    ``auto`` (``rect`` None): the saliency of the whole image, then of the first mask's box
+    grown by ``ZOOM_MARGIN`` (the model sees the subject at its full input size, so its
+    outline is finer), the two averaged (the zoomed pass counting 0 outside its box),
+    thresholded at ``THRESHOLD`` and cleaned (:func:`.clean_mask`); judged by the first
+    pass's confidence (:func:`.judge_saliency`). ``rect``: the saliency of the rectangle
+    grown by ``RECT_MARGIN``, the mask inside the rectangle (the verdict is not used).
+    """
+    h, w = image.shape[:2]
+    if rect is not None:
+        sal = np.zeros((h, w), np.float32)
+        ys, xs = _grown(rect, RECT_MARGIN, h, w)
+        sal[ys, xs] = learned.model_saliency(image[ys, xs], model)
+        inside = np.zeros((h, w), bool)
+        inside[rect[1]:rect[3], rect[0]:rect[2]] = True
+        found = clean_mask((sal >= THRESHOLD) & inside)
+        return found, judge(found)
+    sal, peak = learned.model_saliency(image, model, peak=True)
+    first = clean_mask(sal >= THRESHOLD)
+    verdict = judge_saliency(sal, first, peak, THRESHOLD)
+    if not first.any():
+        return first, verdict
+    ys, xs = np.nonzero(first)
+    ys, xs = _grown((xs.min(), ys.min(), xs.max() + 1, ys.max() + 1), ZOOM_MARGIN, h, w)
+    zoomed = np.zeros((h, w), np.float32)
+    zoomed[ys, xs] = learned.model_saliency(image[ys, xs], model)
+    return clean_mask((sal + zoomed) / 2 >= THRESHOLD), verdict
+
+
+def _grown(box, margin, h, w):
+    """The slices of ``box`` (x0, y0, x1, y1) grown by ``margin`` of its size each side."""
+    x0, y0, x1, y1 = box
+    dx, dy = margin * (x1 - x0), margin * (y1 - y0)
+    return (slice(int(max(0, y0 - dy)), int(min(h, y1 + dy))),
+            slice(int(max(0, x0 - dx)), int(min(w, x1 + dx))))
 
 
 def subject_mask(image: np.ndarray, rect=None, size: int = SIZE, segments: int = SEGMENTS,

@@ -1,7 +1,9 @@
 """Subject masks: cleaning, the "clear subject" judgement, scaling, and loading from a file.
 
 A mask is a bool array, True on the subject. The judgement says in plain words why a mask is
-not a clear subject, so that ``--subject auto`` can fall back to the whole photo and say why.
+not a clear subject, so that ``--subject auto`` can fall back to the whole photo and say why:
+:func:`judge` for the classical stage's masks (rules of extent), :func:`judge_saliency` for a
+model's (its confidence).
 """
 from __future__ import annotations
 
@@ -131,6 +133,64 @@ def judge(mask: np.ndarray, min_area: float = 0.01, max_area: float = 0.7,
     else:
         reason = ""
     return Verdict(not reason, reason, area, frame_share, int(n))
+
+
+def judge_saliency(saliency: np.ndarray, mask: np.ndarray, peak: float,
+                   threshold: float = 0.5, min_peak: float = 0.5, min_area: float = 0.005,
+                   max_area: float = 0.85, min_held: float = 0.7,
+                   max_unsure: float = 1.2) -> Verdict:
+    """Whether a model's mask is a clear subject, from the model's own confidence.
+
+    No rule of extent: a long subject (a jet, a train) or one cut by the frame is still a
+    subject. What says there is none is the saliency itself: nothing the model is sure of, a
+    saliency spread over many parts, or one with as much half-sure as sure area (a texture,
+    a landscape). The thresholds were set on the 100 BSDS500 val photos (docs/subject.md):
+    every one of the 40 with a true subject mask passes (held >= 0.70, unsure <= 0.99).
+
+    Parameters
+    ----------
+    saliency : ndarray of float, shape (H, W)
+        The model's saliency, min-max normalised to [0, 1].
+    mask : ndarray of bool, shape (H, W)
+        Its mask (``saliency >= threshold``, cleaned).
+    peak : float
+        The model's largest output before the normalisation (a probability).
+    threshold : float
+        The mask's threshold.
+    min_peak : float
+        Below this the model is sure of nothing (a blank photo or a texture).
+    min_area, max_area : float
+        Bounds of the mask's share of the photo.
+    min_held : float
+        The least share of the saliency's sum the mask must hold; below, the saliency is
+        scattered over other parts.
+    max_unsure : float
+        The most area of saliency between 0.2 and 0.8, over the area at least ``threshold``.
+
+    Returns
+    -------
+    Verdict
+    """
+    area = float(mask.mean())
+    frame = np.concatenate([mask[0], mask[-1], mask[1:-1, 0], mask[1:-1, -1]])
+    n = ndi.label(saliency >= threshold, _EIGHT)[1]
+    held = float(saliency[mask].sum() / max(float(saliency.sum()), 1e-9))
+    sure = max(float((saliency >= threshold).mean()), 1e-9)
+    unsure = float(((saliency > 0.2) & (saliency < 0.8)).mean()) / sure
+    lead = "no clear subject:"
+    if peak < min_peak:
+        reason = f"{lead} nothing stands out (the model is at most {peak:.0%} sure of a pixel)"
+    elif area < min_area:
+        reason = f"{lead} what stands out covers {area:.1%} of the photo, too small"
+    elif area > max_area:
+        reason = f"{lead} what stands out covers {area:.0%} of the photo, too large"
+    elif held < min_held:
+        reason = f"{lead} what stands out is scattered (its largest part holds {held:.0%})"
+    elif unsure > max_unsure:
+        reason = f"{lead} nothing stands out clearly (the saliency is as often half-sure as sure)"
+    else:
+        reason = ""
+    return Verdict(not reason, reason, area, float(frame.mean()), int(n))
 
 
 def resize_mask(mask: np.ndarray, shape: tuple[int, int]) -> np.ndarray:

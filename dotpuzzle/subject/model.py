@@ -72,7 +72,7 @@ def model_input(image: np.ndarray, model: SubjectModel) -> np.ndarray:
     return ((x - mean) / std)[None].astype(np.float32)
 
 
-def model_saliency(image: np.ndarray, model: SubjectModel | None = None) -> np.ndarray:
+def model_saliency(image: np.ndarray, model: SubjectModel | None = None, peak: bool = False):
     """The model's saliency of ``image``, in [0, 1], at the image's size.
 
     Parameters
@@ -81,11 +81,16 @@ def model_saliency(image: np.ndarray, model: SubjectModel | None = None) -> np.n
         sRGB in [0, 1], the working image (or a crop of it).
     model : SubjectModel, optional
         Default: the shipped model (:func:`~.zoo.shipped_model`).
+    peak : bool
+        Also return the output's largest value before the normalisation (a probability for
+        these models: how sure the model is that anything stands out).
 
     Returns
     -------
     ndarray of float32, shape (H, W)
         The first output min-max normalised (all zero when it is flat), resized bilinearly.
+    float
+        With ``peak``: the raw output's maximum.
     """
     model = shipped_model() if model is None else model
     sess = session(str(model.path))
@@ -95,4 +100,5 @@ def model_saliency(image: np.ndarray, model: SubjectModel | None = None) -> np.n
     lo, hi = float(out.min()), float(out.max())
     out = (out - lo) / (hi - lo) if hi > lo else np.zeros_like(out)
     h, w = image.shape[:2]
-    return np.clip(_resize(out, (w, h), Image.BILINEAR), 0.0, 1.0)
+    sal = np.clip(_resize(out, (w, h), Image.BILINEAR), 0.0, 1.0)
+    return (sal, hi) if peak else sal

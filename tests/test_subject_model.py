@@ -1,0 +1,185 @@
+"""The model-backed subject stage: inference, the session, rect mode, the verdict, fallbacks."""
+import hashlib
+import sys
+
+import numpy as np
+import pytest
+import skimage.data
+
+from dotpuzzle.errors import UsageError
+from dotpuzzle.params import ParameterError, Params
+from dotpuzzle.subject import find, find_subject, model
+from dotpuzzle.subject.mask import judge, judge_saliency
+from dotpuzzle.subject.zoo import shipped_model
+
+from test_subject import H, W, _background, _disc, _iou
+
+
+@pytest.fixture(scope="module")
+def chelsea():
+    return skimage.data.chelsea().astype(np.float32) / 255
+
+
+def _digest(mask):
+    return hashlib.sha256(np.packbits(mask).tobytes()).hexdigest()[:16]
+
+
+def test_saliency_of_a_real_photo(chelsea):
+    """The cat (skimage's chelsea fills most of the frame) is salient, the corners are not."""
+    sal = model.model_saliency(chelsea)
+    assert sal.shape == chelsea.shape[:2] and sal.dtype == np.float32
+    assert sal.min() == 0.0 and sal.max() == pytest.approx(1.0, abs=1e-3)
+    s = find_subject(chelsea)
+    assert s.method == "model:u2netp-d3" and s.mode == "auto" and not s.fallback
+    assert s.mask[100:200, 150:300].all()                       # the cat's face
+    for corner in (s.mask[:30, :30], s.mask[:30, -30:], s.mask[-30:, :30], s.mask[-30:, -30:]):
+        assert not corner.any()
+    assert 0.4 < s.area_share < 0.8
+
+
+def test_a_disc_on_texture_is_found_by_the_model():
+    img = _background()
+    disc = _disc(210, 140, 60)
+    img[disc] = (0.95, 0.85, 0.3)
+    s = find_subject(img)
+    assert s.method == "model:u2netp-d3" and not s.fallback
+    assert _iou(s.mask, disc) > 0.9
+
+
+def test_the_session_is_made_once():
+    path = shipped_model().path
+    assert model.session(path) is model.session(path)
+    before = model.session.cache_info().misses
+    img = _background(1)
+    find_subject(img)
+    find_subject(img)
+    assert model.session.cache_info().misses == before
+
+
+def test_deterministic(chelsea):
+    a, b = find_subject(chelsea), find_subject(chelsea)
+    assert np.array_equal(a.mask, b.mask)
+
+
+def test_rect_is_the_model_on_the_box():
+    """Two discs; a box round one: the mask is that disc, inside the box, made by the model."""
+    img = _background(2)
+    left, right = _disc(110, 150, 50), _disc(300, 150, 50)
+    img[left] = (0.9, 0.3, 0.25)
+    img[right] = (0.95, 0.85, 0.3)
+    box = (230, 80, 370, 220)
+    s = find_subject(img, "rect", rect=box)
+    assert s.mode == "rect" and s.method == "model:u2netp-d3" and not s.fallback
+    x0, y0, x1, y1 = s.bbox
+    assert box[0] <= x0 and box[1] <= y0 and x1 <= box[2] and y1 <= box[3]
+    assert _iou(s.mask, right) > 0.85 and not (s.mask & left).any()
+
+
+def test_rect_on_chelsea_is_bounded(chelsea):
+    """A box round the cat (as a user drags it: the cat is cut off on its right), the cat."""
+    box = (0, 0, 380, 300)
+    s = find_subject(chelsea, "rect", rect=box)
+    inside = np.zeros(s.mask.shape, bool)
+    inside[0:300, 0:380] = True
+    assert s.mask.any() and not (s.mask & ~inside).any()
+    assert s.mask[120:200, 160:300].mean() > 0.95                # the face, not a part of it
+
+
+@pytest.mark.parametrize("kind", ["flat", "noise", "brick", "gravel"])
+def test_no_subject_falls_back(kind):
+    rng = np.random.default_rng(4)
+    if kind == "flat":
+        img = np.full((H, W, 3), 0.4, np.float32)
+    elif kind == "noise":
+        img = rng.uniform(0, 1, (H, W, 3)).astype(np.float32)
+    else:
+        g = getattr(skimage.data, kind)().astype(np.float32) / 255
+        img = np.repeat(g[..., None], 3, -1)
+    s = find_subject(img)
+    assert s.fallback and s.mask.all() and s.method == "all"
+    assert s.reason.startswith("no clear subject")
+
+
+def test_a_long_subject_touching_the_frame_is_a_subject():
+    """A jet across the photo: the extent rules call it a band of landscape, the model's
+    confidence a subject."""
+    sal = np.zeros((200, 300), np.float32)
+    sal[80:120, :] = 1.0                                       # the fuselage, edge to edge
+    sal[60:140, 120:160] = 1.0                                 # the wings
+    mask = sal >= 0.5
+    assert "spans the photo" in judge(mask).reason
+    v = judge_saliency(sal, mask, peak=0.99)
+    assert v.clear and v.reason == ""
+
+
+def test_verdict_rules_of_confidence():
+    sal = np.zeros((100, 100), np.float32)
+    sal[40:60, 40:60] = 1.0
+    mask = sal >= 0.5
+    assert judge_saliency(sal, mask, 0.99).clear
+    assert "nothing stands out" in judge_saliency(sal, mask, 0.3).reason
+    spread = sal.copy()
+    spread[5:25, 5:25] = spread[75:95, 5:25] = spread[5:25, 75:95] = 1.0
+    assert "scattered" in judge_saliency(spread, mask, 0.99).reason     # mask holds 25%
+    unsure = sal.copy()
+    unsure[70:77, :] = 0.21            # 700 px half-sure for 400 sure; the mask holds 73%
+    assert "clearly" in judge_saliency(unsure, mask, 0.99).reason
+    tiny = np.zeros((100, 100), bool)
+    tiny[50:52, 50:52] = True
+    assert "too small" in judge_saliency(tiny.astype(np.float32), tiny, 0.99).reason
+
+
+def test_saliency_method_gives_the_old_masks(chelsea):
+    """``method="saliency"`` is the classical stage, mask for mask as before the model (the
+    digests were taken from main before this change)."""
+    s = find_subject(chelsea, method="saliency")
+    assert s.method == "saliency" and s.bbox == (134, 85, 345, 266)
+    assert _digest(s.mask) == "b43cd8aca700c8e1"
+    r = find_subject(chelsea, "rect", rect=(60, 20, 300, 290), method="saliency")
+    assert r.method == "saliency" and _digest(r.mask) == "d550c97066a72b72"
+
+
+def test_without_onnxruntime_the_classical_stage_runs(monkeypatch, capsys, chelsea):
+    monkeypatch.setitem(sys.modules, "onnxruntime", None)     # import raises ImportError
+    monkeypatch.setattr(find, "_told", [])
+    assert not model.available()
+    s = find_subject(chelsea)
+    t = find_subject(chelsea)
+    err = capsys.readouterr().err
+    assert s.method == t.method == "saliency" and _digest(s.mask) == "b43cd8aca700c8e1"
+    assert err.count("\n") == 1 and "onnxruntime" in err and "Traceback" not in err
+
+
+def test_method_and_params():
+    with pytest.raises(UsageError) as e:
+        find_subject(_background(), method="magic")
+    assert e.value.param == "subject_method"
+    assert Params().subject_method == "model"
+    assert Params().replace_from_strings({"subject_method": "saliency"}).subject_method \
+        == "saliency"
+    with pytest.raises(ParameterError):
+        Params().replace_from_strings({"subject_method": "grabcut"})
+
+
+def test_methods_of_the_other_modes():
+    img = _background()
+    assert find_subject(img, "all").method == "all"
+    m = np.zeros((H, W), bool)
+    m[50:100, 50:100] = True
+    assert find_subject(img, "mask", mask=m).method == "mask"
+
+
+def test_subject_json_says_the_method(chelsea):
+    import inspect
+
+    from dotpuzzle.api import photo_subject
+    from dotpuzzle.image.load import Photo
+    from dotpuzzle.results import subject_json
+
+    assert "model" in inspect.signature(photo_subject).parameters
+    photo = Photo("chelsea.png", chelsea.shape[1], chelsea.shape[0], chelsea)
+    out = subject_json(photo_subject(photo, "auto"), photo)
+    assert out["method"] == "model:u2netp-d3" and out["mode"] == "auto"
+    out = subject_json(photo_subject(photo, "auto", method="saliency"), photo)
+    assert out["method"] == "saliency"
+    assert subject_json(None, photo)["method"] == "all"
