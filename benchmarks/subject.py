@@ -16,8 +16,12 @@
   others are skipped), the rectangle being the true mask's box grown by M (a share of the
   photo's width and height, e.g. 0.05) on each side: what a user who drags a box gets.
 - ``--runs``: timing runs per photo on the first five photos (median reported).
-- ``--set``: a keyword of ``find_subject`` (size, segments, iterations, gamma, prior,
-  pixel_iterations).
+- ``--set``: a keyword of ``find_subject`` (method=model|saliency; the classical stage's size,
+  segments, iterations, gamma, prior, pixel_iterations).
+- ``--refinements``: instead, on the photos with ground truth, the model's saliency and each
+  way tried to put its outline on the photo's edges (thresholds, He et al.'s guided filter,
+  GrabCut's pixel iterations with the saliency as prior, a flipped copy, the zoomed second
+  pass): mean IoU, count >= 0.5 and boundary F, tune | held out | all.
 - ``--candidates``: instead, the study of docs/subject.md's third round on the photos with
   ground truth: several candidate masks per photo (today's cut; GrabCut seeded at 0.7 and 1.4
   x Otsu; GrabCut in the middle 90% and 70% rectangles, with and without the saliency prior;
@@ -44,8 +48,11 @@ from skimage.morphology import convex_hull_image
 from dotpuzzle.image.lab import rgb_to_lab_planes
 from dotpuzzle.image.load import load_photo
 from dotpuzzle.subject import find_subject, graphcut, subject_mask
-from dotpuzzle.subject.find import BOX_MARGIN, _box_around, _shrink, _threshold, saliency_map
+from dotpuzzle.subject.find import (BOX_MARGIN, THRESHOLD, ZOOM_MARGIN, _box_around, _grown,
+                                    _shrink, _threshold, saliency_map)
+from dotpuzzle.subject.guided import guided_filter
 from dotpuzzle.subject.mask import clean_mask, judge, resize_mask
+from dotpuzzle.subject.model import model_saliency
 from dotpuzzle.subject.superpixels import superpixels
 
 THUMB = 150          # the long side of a thumbnail, pixels
@@ -114,11 +121,15 @@ def main(argv=None):
     ap.add_argument("-v", action="store_true", help="one line a photo")
     ap.add_argument("--candidates", action="store_true", help="the candidate-selection study")
     ap.add_argument("--rect-margin", type=float, help="rect mode: the true box + this share")
+    ap.add_argument("--refinements", action="store_true",
+                    help="the model's refinements study (IoU and boundary F per candidate)")
     args = ap.parse_args(argv)
     opts = _options(args.set)
     photos = sorted(p for p in args.images.iterdir() if p.suffix.lower() in (".jpg", ".png"))
     if args.candidates:
         return candidate_study(photos, args.truth)
+    if args.refinements:
+        return refinement_study(photos, args.truth)
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
     ious, fallbacks, thumbs, times = {}, [], [], []
@@ -332,6 +343,103 @@ def candidate_study(photos, truth_dir):
             best = max(grid, key=lambda t: _chosen(halves["tune"], share, (name, score, t)).mean())
             tune, held = (_chosen(h, share, (name, score, best)) for h in halves.values())
             print(f"  {name:26s} {score:10s} t {best:+8.3f}: {fmt(tune)} | {fmt(held)}")
+
+
+# --- the model's refinements (docs/subject.md, the model stage) -----------------------------
+
+def _outline(m):
+    return m & ~ndi.binary_erosion(m, border_value=0)
+
+
+def boundary_f(m, gt, frac=0.01):
+    """F-measure of the two outlines matched within ``frac`` of the diagonal (the measure of
+    the shared tools' subject_iou.py, so that the figures compare)."""
+    tol = frac * np.hypot(*gt.shape)
+    a, b = _outline(m), _outline(gt)
+    if not a.any() or not b.any():
+        return 0.0
+    p = (ndi.distance_transform_edt(~b)[a] <= tol).mean()
+    r = (ndi.distance_transform_edt(~a)[b] <= tol).mean()
+    return 0.0 if p + r == 0 else 2 * p * r / (p + r)
+
+
+def _graphcut_refined(image, sal, size, gamma=10.0, lam=3.0):
+    """GrabCut's pixel iterations at ``size`` px, the saliency as the prior (weight ``lam``),
+    in the box of the thresholded mask + 20%."""
+    small = _shrink(image, size)
+    sh, sw = small.shape[:2]
+    s = np.asarray(Image.fromarray(sal).resize((sw, sh), Image.BOX), np.float32)
+    lab = np.moveaxis(rgb_to_lab_planes(small), 0, -1)
+    init = clean_mask(s >= THRESHOLD)
+    if not init.any():
+        return resize_mask(init, sal.shape)
+    cut = graphcut.grabcut_pixels(lab, init, graphcut.pixel_pairs(lab),
+                                  _box_around(init, BOX_MARGIN), prior=s, gamma=gamma, lam=lam)
+    return resize_mask(clean_mask(cut), sal.shape)
+
+
+def _zoomed(image, sal):
+    """The second pass of ``model_mask``: the saliency of the first mask's box + ZOOM_MARGIN."""
+    first = clean_mask(sal >= THRESHOLD)
+    z = np.zeros_like(sal)
+    if first.any():
+        h, w = sal.shape
+        ys, xs = np.nonzero(first)
+        ys, xs = _grown((xs.min(), ys.min(), xs.max() + 1, ys.max() + 1), ZOOM_MARGIN, h, w)
+        z[ys, xs] = model_saliency(image[ys, xs])
+    return (sal + z) / 2
+
+
+def refinements(image):
+    """The candidate masks of one photo, by name: the model's saliency and what was tried on
+    it to put its outline on the photo's edges."""
+    sal = model_saliency(image)
+    flip = (sal + model_saliency(image[:, ::-1])[:, ::-1]) / 2
+    zoom = _zoomed(image, sal)
+    out = {"threshold 0.5, largest part, holes filled": ndi.binary_fill_holes(
+               _largest(sal >= THRESHOLD)),
+           "threshold 0.5, clean_mask": clean_mask(sal >= THRESHOLD)}
+    for t in (0.4, 0.6):
+        out[f"threshold {t}, clean_mask"] = clean_mask(sal >= t)
+    for r, eps in ((4, 1e-3), (8, 1e-3), (8, 1e-2), (16, 1e-3)):
+        out[f"guided filter r {r} eps {eps:g} at 1024 px"] = clean_mask(
+            guided_filter(image, sal, r, eps) >= THRESHOLD)
+    for size in (320, 512):
+        out[f"graph cut at {size} px, prior weight 3, gamma 10"] = _graphcut_refined(
+            image, sal, size)
+    out["flipped copy averaged"] = clean_mask(flip >= THRESHOLD)
+    out["zoomed second pass averaged (the stage)"] = clean_mask(zoom >= THRESHOLD)
+    out["zoomed pass, then graph cut at 512 px"] = _graphcut_refined(image, zoom, 512)
+    return out
+
+
+def _largest(m):
+    pieces, n = ndi.label(m, np.ones((3, 3), bool))
+    if n == 0:
+        return m
+    sizes = np.bincount(pieces.ravel())
+    sizes[0] = 0
+    return pieces == sizes.argmax()
+
+
+def refinement_study(photos, truth_dir):
+    """Print mean IoU, count >= 0.5 and boundary F of each refinement (tune | held out | all)."""
+    rows = {}
+    for path in photos:
+        truth = truth_dir / f"{path.stem}.png"
+        if not truth.exists():
+            continue
+        gt = np.asarray(Image.open(truth).convert("L")) >= 128
+        for name, m in refinements(load_photo(path).image).items():
+            m = _at(m.astype(np.uint8) * 255, gt.shape[::-1]) >= 128
+            rows.setdefault(name, {})[path.stem] = (_iou(m, gt), boundary_f(m, gt))
+    for name, per in rows.items():
+        ids = sorted(per)
+        cells = []
+        for part in (ids[0::2], ids[1::2], ids):
+            v = np.array([per[i] for i in part])
+            cells.append(f"{v[:, 0].mean():.3f}, {(v[:, 0] >= 0.5).sum()}, BF {v[:, 1].mean():.3f}")
+        print(f"{name:48s} {' | '.join(cells)}")
 
 
 if __name__ == "__main__":

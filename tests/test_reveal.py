@@ -84,8 +84,8 @@ def test_the_eye_comes_with_enough_dots_and_jumps_lift(photo):
 def test_all_is_the_whole_photo_and_json_says_so(photo):
     d, pz = make(photo, dots=40, work_size=0, subject="all")
     js = result_json(d, puzzle=pz)
-    assert js["subject"] == {"mode": "all", "bbox": [0, 0, W, H], "area_share": 1.0,
-                             "fallback": False}
+    assert js["subject"] == {"mode": "all", "method": "all", "bbox": [0, 0, W, H],
+                             "area_share": 1.0, "fallback": False}
     assert pz.n_dots == 40
     assert len(js["page"]["picture_mm"]) == 4
 
@@ -179,7 +179,9 @@ def test_expert_takes_fewer_dots_in_its_range_where_the_numbers_do_not_fit():
     from dotpuzzle.puzzle.layout import fewest_dots
     assert fewest_dots("expert") == 300 and fewest_dots("easy") == 20
     assert fewest_dots(None, 120) == 120                       # asked for: exactly that
-    d, pz = make(SAMPLES / "motorcycle.jpg", difficulty="expert")
+    # the classical stage's subject (the model's motorcycle carries its 450 dots clear)
+    d, pz = make(SAMPLES / "motorcycle.jpg", difficulty="expert",
+                 params=dp.Params(subject_method="saliency"))
     st = result_json(d, puzzle=pz)["stats"]
     # at 450 dots 12 numbers of the motorcycle's lie on the line even at 7 pt: fewer dots
     assert st["dots_asked"] == 450 and 300 <= pz.n_dots < 450

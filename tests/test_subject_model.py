@@ -183,3 +183,22 @@ def test_subject_json_says_the_method(chelsea):
     out = subject_json(photo_subject(photo, "auto", method="saliency"), photo)
     assert out["method"] == "saliency"
     assert subject_json(None, photo)["method"] == "all"
+
+
+def test_guided_filter_moves_an_edge_onto_the_guide():
+    """A ramp centred 6 px off the guide's edge: the output steps where the guide does and
+    crosses 0.5 nearer to it; a constant input stays constant (He et al. 2010: q = a I + b,
+    a = 0 where p is flat)."""
+    from dotpuzzle.subject.guided import guided_filter
+
+    guide = np.zeros((40, 80, 3), np.float32)
+    guide[:, 40:] = 1.0
+    x = np.arange(80)
+    p = np.tile(np.clip((x - 46 + 8) / 16, 0, 1), (40, 1)).astype(np.float32)
+    q = guided_filter(guide, p, 8, 1e-3)
+    assert np.all(q[:, 40] - q[:, 39] > 0.3) and np.all(p[:, 40] - p[:, 39] < 0.1)
+    assert np.all(q[:, :40] < 0.05)
+    cross_p, cross_q = (np.argmax(a[0] >= 0.5) for a in (p, q))
+    assert cross_p == 46 and 40 <= cross_q <= 44
+    flat = guided_filter(guide, np.full((40, 80), 0.3, np.float32), 8, 1e-3)
+    assert np.allclose(flat, 0.3, atol=1e-4)
