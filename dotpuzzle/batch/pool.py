@@ -71,11 +71,12 @@ def _load(job: Job, data: bytes):
         return replace(load_photo(f, job.work_size), path=job.photo)
 
 
-def _subject(job: Job, photo, mask):
-    """The job's subject; a mask file's ``mask`` bytes were read by the caller."""
+def _subject(job: Job, photo, mask, method="model"):
+    """The job's subject; a mask file's ``mask`` bytes were read by the caller; ``method``
+    as ``Params.subject_method``."""
     from .. import api
     if mask is None:
-        return api.photo_subject(photo, job.subject)
+        return api.photo_subject(photo, job.subject, method=method)
     with _as_file(mask, job.subject) as f:
         return api.photo_subject(photo, f)
 
@@ -89,7 +90,7 @@ def _puzzle_files(job: Job, data: bytes, key, template, mask=None):
     params = api.params_from(job.sets, job.levels)
     drawing = api.trace(_load(job, data), params, job.start, job.end, job.work_size)
     plans, span = _plans(job, drawing, template)
-    subject = _subject(job, drawing.photo, mask)
+    subject = _subject(job, drawing.photo, mask, params.subject_method)
     files = []
     for name, level, difficulty, title in plans:
         puzzle = api.make_puzzle(drawing, level, job.dots, difficulty, template, title,

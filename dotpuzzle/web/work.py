@@ -126,7 +126,8 @@ def _preview_make(path, name, opts, work_size, mask=None):
     m = opts.make
     tpl = api.check_make_options(work_size=work_size, **kw)
     if skey not in subjects:
-        subjects[skey] = api.photo_subject(drawing.photo, subject)
+        subjects[skey] = api.photo_subject(drawing.photo, subject,
+                                           method=drawing.params.subject_method)
     found = subjects[skey]
     drawing = dataclasses.replace(drawing, subject=found)
     title = m["title"] if m["title"] is not None else api.default_title(name)
