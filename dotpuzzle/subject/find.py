@@ -195,9 +195,10 @@ def find_subject(image: np.ndarray, mode: str = "auto", *, rect=None, mask=None,
         filled[box[1]:box[3], box[0]:box[2]] = True
         return _subject(filled, "rect", "rect", True, "no subject found inside the rectangle: "
                         "the rectangle itself")
-    if verdict.clear:
+    if verdict.clear and found.any():
         return _subject(found, "auto", name)
-    return _subject(np.ones((h, w), bool), "auto", "all", True, verdict.reason)
+    reason = verdict.reason or "no clear subject: nothing is left of it once cleaned"
+    return _subject(np.ones((h, w), bool), "auto", "all", True, reason)
 
 
 def model_mask(image: np.ndarray, model: SubjectModel, rect=None) -> tuple[np.ndarray, Verdict]:
