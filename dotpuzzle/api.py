@@ -315,7 +315,8 @@ def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = N
                            frame=drawing.frame if span is not None else None,
                            orientation=orientation, placement=drawing.params.dot_placement,
                            jumps=jumps, source_size=(ph.width, ph.height),
-                           details=source.details, fewest=fewest)
+                           details=source.details, fewest=fewest,
+                           subject_box=_printed_subject(subj, drawing) if span is None else None)
         return replace(pz, stats={**pz.stats, **_line_stats(source, line)},
                        subject=subject_json(subj, ph))
 
@@ -463,6 +464,18 @@ def subject_json(subject, photo: Photo) -> dict:
     if subject.fallback:
         out["reason"] = subject.reason
     return out
+
+
+def _printed_subject(subject, drawing: Drawing):
+    """The box (photo px) of the photo a subject's puzzle prints, to fill the page; None for
+    the whole photo (``all``, and ``auto``'s fallback, as the contract has it: its group of
+    contours is printed with the photo's whole frame on the page, as ``all``'s)."""
+    if subject is None or subject.mask.all():
+        return None
+    # the box's edges, x1 and y1 exclusive, as coordinates of pixel centres (the line's)
+    x0, y0, x1, y1 = np.asarray(subject.bbox, float) - 0.5
+    (a, b), (c, d) = drawing.to_source(np.array([[x0, y0], [x1, y1]], float))
+    return (float(a), float(b), float(c), float(d))
 
 
 def _whole_photo(h, w, reason=""):

@@ -180,10 +180,11 @@ def fit_line(line: Line, to_source, picture, inset, frame=None, photo_size=None,
     """The map working px -> page mm that makes the line fill ``picture`` less ``inset``.
 
     ``frame`` (x0, y0, x1, y1 in photo pixels), when given, is fitted instead of the line's own
-    extent, so that puzzles of one photo at several levels share one scale and place. With
-    ``photo_size`` (w, h px) and ``page_size`` (w, h mm), the photo's whole frame stays on the
-    page too (the contract's ``picture_mm``): a subject that is a small part of its photo is
-    enlarged only as far as that allows, and moved off centre first where that is enough.
+    extent, so that puzzles of one photo at several levels share one scale and place; a
+    subject's :func:`printed_box` is fitted so, centred, and the photo's frame may then reach
+    past the page. With ``photo_size`` (w, h px) and ``page_size`` (w, h mm), the photo's whole
+    frame stays on the page too, as the whole photo's puzzles have it: the line is enlarged
+    only as far as that allows, and moved off centre first where that is enough.
 
     Returns
     -------
@@ -219,12 +220,34 @@ def fit_line(line: Line, to_source, picture, inset, frame=None, photo_size=None,
     return to_page, s
 
 
+#: A subject's box is printed with this share of its longer side around it (each side): the
+#: outline is snapped up to ``outline_snap`` px off the mask and its curves smoothed, so the
+#: line reaches a little past the mask's box; with this margin it stays inside on the
+#: samples and the study's small subjects (docs/benchmarks.md section 15), and the page's
+#: scale is then the subject's alone, the same at every difficulty
+SUBJECT_MARGIN = 0.03
+
+
+def printed_box(subject_box, line: Line, to_source, details=(), margin=SUBJECT_MARGIN):
+    """The part of the photo a subject's page prints, (x0, y0, x1, y1) photo pixels: the
+    subject's box with ``margin`` of its longer side around it, grown to hold the line and
+    the given details (working pixels) wherever they reach past it, so that all of them lie
+    in the drawing area once the box fills it."""
+    lo, hi = np.asarray(subject_box[:2], float), np.asarray(subject_box[2:], float)
+    pad = margin * float(np.max(hi - lo))
+    pts = to_source(np.vstack([line.points, *[np.asarray(d, float).reshape(-1, 2)
+                                              for d in details]]))
+    lo = np.minimum(lo - pad, pts.min(axis=0))
+    hi = np.maximum(hi + pad, pts.max(axis=0))
+    return (*lo.tolist(), *hi.tolist())
+
+
 def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str = "",
                   page: str | None = None, seed: int = 0, gutters=(0.0, 0.0),
                   timings: Timings | None = None, frame=None,
                   orientation: str | None = None, placement: str = "shape",
                   jumps: str = "draw", source_size=None, details=(),
-                  fewest: int | None = None) -> Puzzle:
+                  fewest: int | None = None, subject_box=None) -> Puzzle:
     """Dots and numbers for ``line`` on a page.
 
     Parameters
@@ -244,9 +267,11 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
     gutters : (left, right)
         Extra inner margin for a bound book's page.
     frame : (x0, y0, x1, y1), optional
-        The photo-pixel box to fit to the page (default: the line's extent).
+        The photo-pixel box to fit to the page (default: the line's extent), the photo's whole
+        frame kept on the page.
     orientation : {'auto', 'portrait', 'landscape'}, optional
-        Default the template's; ``auto`` turns the page to whichever shows the picture larger.
+        Default the template's; ``auto`` turns the page to whichever shows the picture larger
+        (with ``subject_box``, the subject's box).
     placement : {'shape', 'arc'}
         ``shape``: the K dots whose chords follow the line best (:mod:`.chords`), numbers
         shrunk to fit rather than dots dropped; ``arc``: dots along the arc, corners first,
@@ -262,14 +287,23 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
     fewest : int, optional
         With ``shape``: where the numbers do not fit even at the smallest type, fewer dots,
         down to this many (default ``k``: exactly k).
+    subject_box : (x0, y0, x1, y1), optional
+        The subject's box (photo pixels): the page prints that part of the photo
+        (:func:`printed_box`, with ``frame`` if given), scaled to fill the drawing area and
+        centred; ``picture_mm`` may then reach past the page. Default: the whole photo's rule
+        of ``frame``.
     """
     t = timings if timings is not None else Timings()
     register_fonts()
-    lay = _choose_layout(line, to_source, template, page, gutters, orientation, frame,
-                         source_size)
+    kept = source_size          # the photo's frame kept on the page: the whole photo's rule
+    if subject_box is not None:
+        frame = printed_box(subject_box if frame is None else
+                            (*np.minimum(subject_box[:2], frame[:2]),
+                             *np.maximum(subject_box[2:], frame[2:])), line, to_source, details)
+        kept = None
+    lay = _choose_layout(line, to_source, template, page, gutters, orientation, frame, kept)
     g = _Geometry.of(template)
-    to_page, scale = fit_line(line, to_source, lay.picture, g.inset, frame, source_size,
-                              lay.size_mm)
+    to_page, scale = fit_line(line, to_source, lay.picture, g.inset, frame, kept, lay.size_mm)
     line_mm = to_page(line.beziers)
     frame_mm = _picture_mm(to_page, to_source, source_size, line)
     # the curves through a contour at the photo's edge can bulge a little past it
