@@ -58,16 +58,18 @@ def test_all_levels_share_their_ends(folder, tmp_path, capsys):
     assert main(["batch", str(folder / "cat.jpg"), "-o", str(out), "--all-levels",
                  "--work-size", "512", "--jobs", "1"]) == 0
     capsys.readouterr()
-    dots, starts, ends = [], [], []
+    dots, starts, ends, frames = [], [], [], []
     for lv in (1, 2, 3):
         side = json.loads((out / f"cat-level{lv}.json").read_text())
         pz = side["puzzle"]
         dots.append(len(pz["dots"]))
+        frames.append(pz["picture_mm"])
         starts.append(pz["dots"][0])
         ends.append(pz["dots"][-1])
         assert pz["level"] == lv
     assert dots[0] < dots[1] < dots[2]
     assert starts[0] == starts[1] == starts[2] and ends[0] == ends[1] == ends[2]
+    assert frames[0] == frames[1] == frames[2]          # one scale and place for the set
 
 
 def test_bad_manifest_is_refused_with_rows(folder, tmp_path, capsys):

@@ -56,11 +56,15 @@ def test_exactly_k_dots_on_the_subject(photo, difficulty, k):
     # every dot lies on the picture's contours: none on the texture around it
     assert off_shape(to_photo(pz, pz.dots)).max() <= 6
     assert pz.stats["fidelity_p95_mm"] <= (4.0 if difficulty == "easy" else 2.0)
-    # the photo's whole frame lies on the page (the contract's picture_mm), the line in it
+    # the page prints the subject's part of the photo (the contract's picture_mm may reach
+    # past the page, and here does: the disc is half the photo's width, so its frame is twice
+    # the page's drawing area across); the line lies in the photo and in the drawing area
     x0, y0, x1, y1 = pz.picture_mm
     pw, ph = pz.layout.size_mm
-    assert 0 <= x0 < x1 <= pw and 0 <= y0 < y1 <= ph
+    assert x0 < 0 < pw < x1
     assert np.all(pz.path_mm >= [x0, y0]) and np.all(pz.path_mm <= [x1, y1])
+    a0, b0, a1, b1 = pz.layout.picture
+    assert np.all(pz.path_mm >= [a0, b0]) and np.all(pz.path_mm <= [a1, b1])
 
 
 def test_the_eye_comes_with_enough_dots_and_jumps_lift(photo):
