@@ -242,6 +242,17 @@ def printed_box(subject_box, line: Line, to_source, details=(), margin=SUBJECT_M
     return (*lo.tolist(), *hi.tolist())
 
 
+def _fitted(line, to_source, frame, subject_box, source_size, details):
+    """The box :func:`fit_line` fits and the photo size whose frame it keeps on the page:
+    a subject's :func:`printed_box` (with ``frame`` if given) and none, else ``frame`` and
+    ``source_size`` (the whole photo's rule)."""
+    if subject_box is None:
+        return frame, source_size
+    box = subject_box if frame is None else (*np.minimum(subject_box[:2], frame[:2]),
+                                             *np.maximum(subject_box[2:], frame[2:]))
+    return printed_box(box, line, to_source, details), None
+
+
 def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str = "",
                   page: str | None = None, seed: int = 0, gutters=(0.0, 0.0),
                   timings: Timings | None = None, frame=None,
@@ -295,12 +306,7 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
     """
     t = timings if timings is not None else Timings()
     register_fonts()
-    kept = source_size          # the photo's frame kept on the page: the whole photo's rule
-    if subject_box is not None:
-        frame = printed_box(subject_box if frame is None else
-                            (*np.minimum(subject_box[:2], frame[:2]),
-                             *np.maximum(subject_box[2:], frame[2:])), line, to_source, details)
-        kept = None
+    frame, kept = _fitted(line, to_source, frame, subject_box, source_size, details)
     lay = _choose_layout(line, to_source, template, page, gutters, orientation, frame, kept)
     g = _Geometry.of(template)
     to_page, scale = fit_line(line, to_source, lay.picture, g.inset, frame, kept, lay.size_mm)
