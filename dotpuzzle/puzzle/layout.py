@@ -278,11 +278,9 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
     gutters : (left, right)
         Extra inner margin for a bound book's page.
     frame : (x0, y0, x1, y1), optional
-        The photo-pixel box to fit to the page (default: the line's extent), the photo's whole
-        frame kept on the page.
+        The photo-pixel box to fit, the photo's whole frame on the page (default: the line).
     orientation : {'auto', 'portrait', 'landscape'}, optional
-        Default the template's; ``auto`` turns the page to whichever shows the picture larger
-        (with ``subject_box``, the subject's box).
+        Default the template's; ``auto`` turns the page to whichever shows the picture larger.
     placement : {'shape', 'arc'}
         ``shape``: the K dots whose chords follow the line best (:mod:`.chords`), numbers
         shrunk to fit rather than dots dropped; ``arc``: dots along the arc, corners first,
@@ -299,10 +297,8 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
         With ``shape``: where the numbers do not fit even at the smallest type, fewer dots,
         down to this many (default ``k``: exactly k).
     subject_box : (x0, y0, x1, y1), optional
-        The subject's box (photo pixels): the page prints that part of the photo
-        (:func:`printed_box`, with ``frame`` if given), scaled to fill the drawing area and
-        centred; ``picture_mm`` may then reach past the page. Default: the whole photo's rule
-        of ``frame``.
+        The subject's box (photo px): its :func:`printed_box` fills the drawing area, centred,
+        and ``picture_mm`` may reach past the page.
     """
     t = timings if timings is not None else Timings()
     register_fonts()
@@ -336,8 +332,7 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
     return Puzzle(title=title, template=template, layout=lay, line_mm=line_mm, path_mm=path,
                   dots=q[idx], labels=boxes, colors=colors, dot_radius_mm=g.radius,
                   label_font_pt=fpt, level=line.level, stats=stats, jumps=jump,
-                  picture_mm=frame_mm,
-                  details_mm=details_mm)
+                  picture_mm=frame_mm, details_mm=details_mm)
 
 
 @dataclass(frozen=True)
