@@ -647,9 +647,11 @@ def _better(best, puzzle, keyed=False):
     """Of ``best`` (a ``(key, puzzle)`` pair or None) and ``puzzle`` (a :func:`_shape_puzzle`
     tuple), the one with clear numbers, then chords within :data:`FAITHFUL_MM` of the line,
     then more dots: the pair if ``keyed``, else the puzzle."""
-    _, q, idx, jump, *_, bad = puzzle
+    _, q, idx, jump, _, placed, _, bad = puzzle
     faithful = np.percentile(chord_deviation(q, idx, jump), 95) <= FAITHFUL_MM
-    pair = ((bad <= 0.02 * len(idx), bool(faithful), len(idx)), puzzle)
+    # a number without room is printed over another: never clear (the contract's overlaps)
+    clear = bad <= 0.02 * len(idx) and bool(np.all(placed))
+    pair = ((clear, bool(faithful), len(idx)), puzzle)
     if best is not None and best[0] >= pair[0]:
         pair = best
     return pair if keyed else pair[1]
