@@ -1,8 +1,9 @@
 """Stage 6, puzzle: the continuous line into numbered dots on a page (paper 7.2, and beyond).
 
-The line is scaled to fill the page's picture area, dots are placed along it (:mod:`.dots`),
-their numbers placed around them (:mod:`.labels`); a dot whose number finds no free place is
-dropped and the numbers placed again. Everything is in page millimetres from the top-left.
+A subject's box (:func:`printed_box`), or the whole photo's line with the photo's frame kept
+on the page, is scaled to fill the page's picture area, dots are placed along the line
+(:mod:`.dots`), their numbers placed around them (:mod:`.labels`); a dot whose number finds no
+free place is dropped and the numbers placed again. Everything is in page millimetres from the top-left.
 """
 from __future__ import annotations
 
