@@ -109,15 +109,20 @@ def test_everything_printed_lies_in_the_drawing_area(filled):
 
 
 def test_the_printed_box_holds_the_line_and_the_photo_maps_exactly(image):
+    from dotpuzzle.drawing.curves import flatten
     # the whole photo's line with a subject's box far smaller than it: the box grows to hold
     # it, and the page's map is the contract's, exactly (at a working size under the photo's)
     drawing = dp.trace(dp.photo_from_array(image, path="tall.png", work_size=240))
     line = drawing.line(2)
     tpl = load_template("classroom")
     box = (100.0, 120.0, 130.0, 160.0)
-    pz = layout_puzzle(line, drawing.to_source, tpl, 30, source_size=(W, H), subject_box=box)
+    detail = np.array([[10.0, 230.0], [30.0, 230.0], [30.0, 236.0], [10.0, 230.0]])  # work px
+    pz = layout_puzzle(line, drawing.to_source, tpl, 30, source_size=(W, H), subject_box=box,
+                       details=(detail,))
     src = drawing.to_source(line.points)
     assert inside(src, printed_box(box, line, drawing.to_source))
+    assert inside(pz.details_mm[0], pz.layout.picture)          # a given detail past the box
+    assert inside(flatten(pz.line_mm, 0.25), pz.layout.picture)
     from scipy.spatial import cKDTree
     gap, _ = cKDTree(src).query(to_photo(pz, pz.path_mm))
     assert gap.max() <= 1.0                       # the flattened curves, within a pixel
