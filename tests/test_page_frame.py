@@ -146,3 +146,18 @@ def test_a_given_orientation_is_kept_and_filled_across(photo, mask):
     x0, _, x1, _ = pz.layout.picture
     lo, hi = pz.path_mm.min(axis=0), pz.path_mm.max(axis=0)
     assert (hi - lo)[0] / (x1 - x0) == pytest.approx(0.86, abs=0.05)
+
+
+def test_the_printed_part_is_the_subjects_box_and_none_for_the_whole_photo():
+    from types import SimpleNamespace
+    from dotpuzzle.puzzle.compose import _whole_photo, printed_subject
+    from dotpuzzle.subject.find import find_subject
+    half = SimpleNamespace(to_source=lambda xy: (np.asarray(xy) + 0.5) * 2.0 - 0.5)
+    assert printed_subject(None, half) is None
+    assert printed_subject(_whole_photo(40, 60), half) is None                  # all
+    assert printed_subject(_whole_photo(40, 60, "no clear subject"), half) is None  # fallback
+    m = np.zeros((40, 60), bool)
+    m[10:20, 5:35] = True                      # pixels 5..34 x 10..19: their outer edges
+    subject = find_subject(np.zeros((40, 60, 3), np.float32), "mask", mask=m)
+    # at twice the working size: pixel edges 4.5 .. 34.5 -> 9.5 .. 69.5 (photo pixel centres)
+    assert printed_subject(subject, half) == pytest.approx((9.5, 19.5, 69.5, 39.5))
