@@ -28,7 +28,7 @@ from .options import (JUMPS, ORIENTATIONS, PAGES, _check_pair, _check_point, _ch
                       check_make_options, params_from, subject_spec)
 from .params import Params
 from .puzzle.compose import (LINE_PER_DOT, _carrying, _fits, _line_stats, _outgrown,
-                             _puzzle_line, _whole_photo, subject_drawing)
+                             _puzzle_line, _whole_photo, printed_subject, subject_drawing)
 from .results import edges_json, result_json, save_json, subject_json
 from .walk.path import find_path
 from .timing import Timings
@@ -212,7 +212,8 @@ def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = N
                            frame=drawing.frame if span is not None else None,
                            orientation=orientation, placement=drawing.params.dot_placement,
                            jumps=jumps, source_size=(ph.width, ph.height),
-                           details=source.details, fewest=fewest)
+                           details=source.details, fewest=fewest,
+                           subject_box=printed_subject(subj, drawing) if span is None else None)
         return replace(pz, stats={**pz.stats, **_line_stats(source, line)},
                        subject=subject_json(subj, ph))
 
