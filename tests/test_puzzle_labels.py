@@ -147,3 +147,102 @@ def test_search_kernels_detect_a_different_move():
     L.anneal(ch, np.flatnonzero(n_ok > 1), rng, steps - 1)
     *_, state = _ref_search(cost, conf, n_ok, 0, steps)
     assert rng.bit_generator.state != state
+
+
+# Every number reads as its own: the contract's rules (misattached, merged), and a line that
+# runs back beside itself, where the search alone leaves numbers that read as others
+
+
+def test_misattached_and_merged_catch_what_they_say():
+    xy = np.array([[10.0, 10.0], [14.0, 10.0], [30.0, 30.0], [35.0, 30.0]])
+    h = 1.8
+    boxes = np.array([
+        [10.6, 7.6, 12.2, 9.4],      # dot 0's, up to its right: 0.85 mm from it
+        [10.6, 10.6, 12.2, 12.4],    # dot 1's, but nearer dot 0 (0.85 mm) than its own (1.9)
+        [30.6, 27.6, 32.2, 29.4],    # dot 2's
+        [32.4, 27.9, 34.0, 29.7]])   # dot 3's (1.04 mm from it, 2.42 from dot 2) ...
+    # ... but only 0.2 mm (< h / 4) beside dot 2's, overlapping it by 1.5 (> h / 2): "3" "4"
+    # read as "34"
+    assert L.misattached(boxes, xy).tolist() == [False, True, False, False]
+    assert L.merged_pairs(boxes).tolist() == [[2, 3]]
+    assert L.misread(boxes, xy).tolist() == [False, True, True, True]
+    # the rules' edges: a quarter height apart, or overlapping by less than half, is clear;
+    # nearer another dot by 0.05 mm or less is still its own
+    apart = boxes.copy()
+    apart[3, [0, 2]] = boxes[2, 2] + h / 4 + 0.001 + np.array([0.0, 1.6])
+    assert len(L.merged_pairs(apart)) == 0
+    apart[3, [0, 2]] = boxes[2, 2] + h / 4 - 0.01 + np.array([0.0, 1.6])
+    assert len(L.merged_pairs(apart)) == 1
+    apart[3, [1, 3]] = boxes[2, 1] + h / 2 + 0.01 + np.array([0.0, h])
+    assert len(L.merged_pairs(apart)) == 0
+    # dot 1 moved to 0.05 mm further from the box than dot 0
+    near = xy.copy()
+    own = L.box_distance(boxes[1], xy[0])
+    near[1] = [11.4, 12.4 + own + 0.049]
+    assert L.box_distance(boxes[1], near[1]) - own < 0.05
+    assert not L.misattached(boxes, near)[1]
+    near[1, 1] += 0.002
+    assert L.misattached(boxes, near)[1]
+
+
+def _hairpin(gap, step, n=20, x0=10.0, y0=40.0):
+    """A line out along y = y0 and back along y0 + gap (a half circle between), ``n`` dots
+    ``step`` apart on each run: dots 1..n out, n + 1..2n back."""
+    s = np.arange(0, n * step, 0.25)
+    th = np.linspace(-np.pi / 2, np.pi / 2, 40)
+    line = np.vstack([np.stack([x0 + s, np.full(len(s), y0)], 1),
+                      np.stack([x0 + n * step + gap / 2 * np.cos(th),
+                                y0 + gap / 2 + gap / 2 * np.sin(th)], 1),
+                      np.stack([x0 + n * step - s, np.full(len(s), y0 + gap)], 1)])
+    out = np.stack([x0 + np.arange(n) * step, np.full(n, y0)], 1)
+    return np.vstack([out, out[::-1] + [0.0, gap]]), line
+
+
+def test_numbers_of_a_hairpin_read_as_their_own():
+    """Two runs of the line 3 mm apart, dots 3 mm apart on each: the search alone leaves
+    numbers between the runs, nearer the other run's dots or run together; placed readable,
+    none, every number clear of the line, of the dots and of the others, inside the area."""
+    xy, line = _hairpin(3.0, 3.0)
+    k, r, area = len(xy), 0.6, (0.0, 0.0, 100.0, 100.0)
+    sizes = np.array([[1.6 * len(str(i)), 1.8] for i in range(1, k + 1)])
+    old, _, _ = L.place_labels(xy, sizes, r, area, line, 0.25, readable=False)
+    assert L.misattached(old, xy).sum() >= 5 and len(L.merged_pairs(old)) >= 3
+    boxes, placed, on_line = L.place_labels(xy, sizes, r, area, line, 0.25)
+    assert placed.all() and not on_line.any()
+    assert not L.misattached(boxes, xy).any() and len(L.merged_pairs(boxes)) == 0
+    assert not L.misread(boxes, xy).any()
+    # clear of the dots (0.25 mm), of the line's samples and of each other, inside the area
+    assert (L.box_distance(boxes[:, None], xy[None]) >= r + 0.25).all()
+    assert not ((line[None, :, 0] >= boxes[:, None, 0]) & (line[None, :, 0] <= boxes[:, None, 2])
+                & (line[None, :, 1] >= boxes[:, None, 1])
+                & (line[None, :, 1] <= boxes[:, None, 3])).any()
+    a, b = boxes[:, None], boxes[None]
+    hit = (a[..., 0] < b[..., 2]) & (b[..., 0] < a[..., 2]) \
+        & (a[..., 1] < b[..., 3]) & (b[..., 1] < a[..., 3])
+    assert hit.sum() == k                                   # each box only with itself
+    assert (boxes[:, :2] >= 0).all() and (boxes[:, 2:] <= 100).all()
+
+
+def test_numbers_that_read_as_their_own_stay_where_they_were():
+    """Where the search leaves every number readable, the repair changes nothing: the same
+    boxes as without it (so such puzzles keep their bytes)."""
+    xy, sizes, radius, area, line = _case(0, k=12, side=60.0)
+    old, p0, o0 = L.place_labels(xy, sizes, radius, area, line, 0.25, readable=False)
+    assert not L.misread(old, xy).any()
+    new, p1, o1 = L.place_labels(xy, sizes, radius, area, line, 0.25)
+    assert np.array_equal(old, new) and np.array_equal(p0, p1) and np.array_equal(o0, o1)
+
+
+def test_conflicts_with_merging_add_the_pairs_that_read_as_one():
+    xy, radii, area, flat, owner, allowed, _ = _setup(1)
+    ptr, nbr = L.conflicts(flat, owner, allowed)
+    mptr, mnbr = L.conflicts(flat, owner, allowed, merging=True)
+    ok = np.flatnonzero(allowed)
+    A, B = np.meshgrid(ok, ok, indexing="ij")
+    keep = owner[A] != owner[B]
+    a, b = flat[A[keep]], flat[B[keep]]
+    over = (a[:, 0] < b[:, 2]) & (b[:, 0] < a[:, 2]) & (a[:, 1] < b[:, 3]) & (b[:, 1] < a[:, 3])
+    merge = L._merging(a, b, L.READ_SLACK_MM)
+    want = {(int(i), int(j)) for i, j in zip(A[keep][over | merge], B[keep][over | merge])}
+    got = {(j, int(m)) for j in range(len(flat)) for m in mnbr[mptr[j]:mptr[j + 1]]}
+    assert got == want and len(mnbr) > len(nbr) and (merge & ~over).any()

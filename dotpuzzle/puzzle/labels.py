@@ -9,6 +9,13 @@ single-label moves minimising cost plus a penalty far above any cost for each pa
 that overlap. Dots whose numbers still cannot be placed without overlap are reported so that
 the caller can drop them.
 
+Every number must also read as its own (:func:`misattached`, :func:`merged_pairs`, the
+contract's rules): nearer its own dot than any other, and never side by side with another so
+close that the two read as one number ("11" beside "13" reads "1113"). Where the line runs back
+beside itself the search above can leave such numbers; they are repaired (:func:`repair`):
+the candidates nearer another dot are struck out, a pair that would read as one counts as an
+overlap, and the labels in and around the trouble are searched again, the others kept.
+
 :func:`place_labels` runs these steps, each a function of its own: the candidates
 (:func:`candidate_boxes`, :func:`allowed_boxes`), their costs (:func:`line_cover`), the
 overlaps between them (:func:`conflicts`), and the search (:func:`greedy_start`,
@@ -29,6 +36,15 @@ RINGS_MM = (0.3, 0.9, 1.6, 2.5, 3.5)  # gap between a dot's edge and its label's
 DIRECTIONS = 16
 OVERLAP_PENALTY = 1e4
 LINE_COST = 60.0                    # per mm of hidden line under a label
+#: The contract's reading rules: a number nearer another dot than its own by more than this
+#: is misattached (mm) ...
+MISATTACH_MM = 0.05
+#: ... and two numbers overlapping vertically by at least this share of the lower one's
+#: height, less than ``MERGE_GAP`` of it apart side by side, read as one number
+MERGE_OVERLAP = 0.5
+MERGE_GAP = 0.25
+#: The placement keeps this much clear of both rules (mm): the JSON rounds to the micrometre
+READ_SLACK_MM = 0.005
 
 
 def candidate_boxes(xy, sizes, radius):
@@ -51,6 +67,115 @@ def candidate_boxes(xy, sizes, radius):
             boxes.append(np.concatenate([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2], axis=1))
             costs.append(ring * 3.0 + pref)
     return np.stack(boxes, axis=1), np.array(costs)
+
+
+#: Where numbers do not read as their own, more places close to their dots (gaps in mm):
+#: between the directions above, and sliding along the dot's sides (a box above or below at
+#: these shares of its width off centre, beside at these of its height), as printed puzzles
+#: set them
+CLOSE_GAPS_MM = (0.3, 0.6)
+SLIDE_ABOVE = (-0.375, -0.25, -0.125, 0.125, 0.25, 0.375)
+SLIDE_BESIDE = (-0.25, 0.25)
+
+
+def close_boxes(xy, sizes, radius):
+    """(K, E, 4) more candidate boxes near each dot, for :func:`repair`; and (E,) base costs
+    on :func:`candidate_boxes`' scale (its ring cost read between its rings)."""
+    xy = np.asarray(xy, float)
+    w, h = sizes[:, 0][:, None], sizes[:, 1][:, None]
+    ways = []             # (ax, ay, fx, fy): centre at a (r + gap) + f (w, h)
+    for k in range(DIRECTIONS):
+        ang = -math.pi / 4 + (k + 0.5) * 2 * math.pi / DIRECTIONS
+        c, s = math.cos(ang), math.sin(ang)
+        ways.append((c, s, math.copysign(0.5, c), math.copysign(0.5, s)))
+    for t in SLIDE_ABOVE:
+        ways += [(0.0, -1.0, t, -0.5), (0.0, 1.0, t, 0.5)]
+    for t in SLIDE_BESIDE:
+        ways += [(1.0, 0.0, 0.5, t), (-1.0, 0.0, -0.5, t)]
+    boxes, costs = [], []
+    for gap in CLOSE_GAPS_MM:
+        for ax, ay, fx, fy in ways:
+            cx = xy[:, 0][:, None] + ax * (radius + gap) + fx * w
+            cy = xy[:, 1][:, None] + ay * (radius + gap) + fy * h
+            boxes.append(np.concatenate([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2], axis=1))
+            ang = math.atan2(ay * (radius + gap) + fy * float(h.mean()),
+                             ax * (radius + gap) + fx * float(w.mean()))
+            ring = float(np.interp(gap, RINGS_MM, np.arange(len(RINGS_MM))))
+            costs.append(ring * 3.0 + 0.4 * (1 - math.cos(ang + math.pi / 4)))
+    return np.stack(boxes, axis=1), np.array(costs)
+
+
+def box_distance(boxes, pts):
+    """Distance from each point to its box (0 inside): ``boxes`` (..., 4), ``pts`` (..., 2)."""
+    dx = np.maximum(np.maximum(boxes[..., 0] - pts[..., 0], 0.0), pts[..., 0] - boxes[..., 2])
+    dy = np.maximum(np.maximum(boxes[..., 1] - pts[..., 1], 0.0), pts[..., 1] - boxes[..., 3])
+    return np.hypot(dx, dy)
+
+
+def misattached(cand, xy, slack=0.0):
+    """Which boxes lie nearer another dot than their own, by more than :data:`MISATTACH_MM`
+    less ``slack`` (the contract's rule at ``slack=0``).
+
+    Parameters
+    ----------
+    cand : ndarray, shape (K, C, 4) or (K, 4)
+        Boxes of each dot: its candidates, or its one label.
+    xy : ndarray, shape (K, 2)
+        The dots.
+
+    Returns
+    -------
+    ndarray of bool, shape (K, C) or (K,)
+    """
+    cand = np.asarray(cand, float)
+    xy = np.asarray(xy, float)
+    one = cand.ndim == 2
+    cand = cand[:, None, :] if one else cand
+    k, C = cand.shape[:2]
+    bad = np.zeros((k, C), bool)
+    if k > 1:
+        own = box_distance(cand, xy[:, None, :])
+        centre = 0.5 * (cand[..., :2] + cand[..., 2:])
+        half = 0.5 * np.hypot(cand[..., 2] - cand[..., 0], cand[..., 3] - cand[..., 1])
+        # a dot nearer a box than its own lies within own + half its diagonal of its centre
+        reach = np.hypot(*(centre - xy[:, None, :]).transpose(2, 0, 1)) + half + own
+        pairs = cKDTree(xy).query_pairs(float(reach.max()), output_type="ndarray")
+        i = np.concatenate([pairs[:, 0], pairs[:, 1]])
+        j = np.concatenate([pairs[:, 1], pairs[:, 0]])
+        near = box_distance(cand[i], xy[j][:, None, :]) < own[i] - MISATTACH_MM + slack
+        rows, cols = np.nonzero(near)
+        bad[i[rows], cols] = True
+    return bad[:, 0] if one else bad
+
+
+def _merging(a, b, slack=0.0):
+    """Whether boxes ``a`` and ``b`` (broadcast, (..., 4)) sit side by side so close that
+    they read as one number (the contract's rule at ``slack=0``; a larger ``slack`` finds
+    more)."""
+    hmin = np.minimum(a[..., 3] - a[..., 1], b[..., 3] - b[..., 1])
+    vover = np.minimum(a[..., 3], b[..., 3]) - np.maximum(a[..., 1], b[..., 1])
+    gap = np.maximum(b[..., 0] - a[..., 2], a[..., 0] - b[..., 2])
+    return (vover >= MERGE_OVERLAP * hmin - slack) & (gap >= -slack) \
+        & (gap < MERGE_GAP * hmin + slack)
+
+
+def merged_pairs(boxes, slack=0.0):
+    """The pairs (a, b), a < b, of labels ``boxes`` (K, 4) that read as one number.
+
+    Returns
+    -------
+    ndarray of int, shape (n, 2)
+    """
+    boxes = np.asarray(boxes, float)
+    if len(boxes) < 2:
+        return np.zeros((0, 2), np.int64)
+    centre = 0.5 * (boxes[:, :2] + boxes[:, 2:])
+    size = np.max(boxes[:, 2:] - boxes[:, :2], axis=0)
+    # two such boxes' centres lie less than a width and a gap apart in x, a height in y
+    reach = math.hypot(size[0] + MERGE_GAP * size[1] + slack, size[1])
+    pairs = cKDTree(centre).query_pairs(reach * 1.001 + 1e-9, output_type="ndarray")
+    pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))] if len(pairs) else pairs
+    return pairs[_merging(boxes[pairs[:, 0]], boxes[pairs[:, 1]], slack)]
 
 
 def _circle_hits_box(box, c, r):
@@ -203,8 +328,10 @@ def label_costs(base, flat, allowed, line_pts, line_step):
     return cost, covers
 
 
-def conflicts(flat, owner, allowed):
-    """For every box, the allowed boxes of other dots it overlaps, as CSR lists.
+def conflicts(flat, owner, allowed, merging=False):
+    """For every box, the allowed boxes of other dots it overlaps, as CSR lists; with
+    ``merging``, also those it would read as one number with (:func:`merged_pairs`'s rule,
+    :data:`READ_SLACK_MM` the stricter).
 
     Returns
     -------
@@ -213,20 +340,25 @@ def conflicts(flat, owner, allowed):
         Box j overlaps the boxes ``nbr[ptr[j]:ptr[j + 1]]``.
     """
     return _overlaps(np.ascontiguousarray(flat, np.float64), np.asarray(owner, np.int64),
-                     np.flatnonzero(allowed))
+                     np.flatnonzero(allowed), READ_SLACK_MM if merging else -1.0)
 
 
 @numba.njit(cache=True, nogil=True)
-def _overlaps(flat, owner, ok):
-    """The overlaps among the boxes ``ok`` (increasing). Their centres are binned on a grid of
-    cells as wide as the largest box, so a box meets only boxes of the 3 x 3 cells around it."""
+def _overlaps(flat, owner, ok, slack):
+    """The overlaps among the boxes ``ok`` (increasing), and with ``slack`` >= 0 the pairs
+    that read as one number. Their centres are binned on a grid of cells as wide as the
+    largest box (and the gap that merges), so a box meets only boxes of the 3 x 3 cells
+    around it."""
     n, m = len(flat), len(ok)
     ptr = np.zeros(n + 1, np.int64)
     if m == 0:
         return ptr, np.zeros(0, np.int64)
     cx = 0.5 * (flat[ok, 0] + flat[ok, 2])
     cy = 0.5 * (flat[ok, 1] + flat[ok, 3])
-    size = max((flat[ok, 2] - flat[ok, 0]).max(), (flat[ok, 3] - flat[ok, 1]).max())
+    width, height = (flat[ok, 2] - flat[ok, 0]).max(), (flat[ok, 3] - flat[ok, 1]).max()
+    size = max(width, height)
+    if slack >= 0:
+        size = max(width + MERGE_GAP * height + slack, height)
     cell = size * 1.001 + 1e-9
     _, _, nx, ny, start, members, of = _bins(cx, cy, cell)
     gx, gy = of % nx, of // nx
@@ -242,8 +374,12 @@ def _overlaps(flat, owner, ok):
             for xx in range(max(gx[p] - 1, 0), min(gx[p] + 2, nx)):
                 g = yy * nx + xx
                 for q in range(start[g], start[g + 1]):
-                    if own[q] != owner[a] and ax0 < box[q, 2] and box[q, 0] < ax1 \
-                            and ay0 < box[q, 3] and box[q, 1] < ay1:
+                    if own[q] == owner[a]:
+                        continue
+                    if ax0 < box[q, 2] and box[q, 0] < ax1 and ay0 < box[q, 3] \
+                            and box[q, 1] < ay1 or slack >= 0 and _merge(
+                                ax0, ay0, ax1, ay1, box[q, 0], box[q, 1], box[q, 2], box[q, 3],
+                                slack):
                         if used == len(nbr):
                             nbr = np.concatenate((nbr, np.empty(len(nbr), np.int64)))
                         nbr[used] = idx[q]
@@ -252,6 +388,16 @@ def _overlaps(flat, owner, ok):
     for j in range(n):           # rows of boxes not allowed stay empty
         ptr[j + 1] = max(ptr[j + 1], ptr[j])
     return ptr, nbr[:used]
+
+
+@numba.njit(cache=True, nogil=True)
+def _merge(ax0, ay0, ax1, ay1, bx0, by0, bx1, by1, slack):
+    """:func:`_merging` of two boxes, in a kernel."""
+    hmin = min(ay1 - ay0, by1 - by0)
+    vover = min(ay1, by1) - max(ay0, by0)
+    gap = max(bx0 - ax1, ax0 - bx1)
+    return vover >= MERGE_OVERLAP * hmin - slack and gap >= -slack \
+        and gap < MERGE_GAP * hmin + slack
 
 
 @dataclass
@@ -391,7 +537,7 @@ def settle(ch, movable, sweeps=3):
 
 
 def place_labels(xy, sizes, radius, area, line_pts, line_step, marker_radius=None,
-                 seed=0, iterations=None):
+                 seed=0, iterations=None, readable=True):
     """Choose a box for every dot's number.
 
     Parameters
@@ -412,12 +558,16 @@ def place_labels(xy, sizes, radius, area, line_pts, line_step, marker_radius=Non
         Seeds the annealing.
     iterations : int, optional
         Annealing moves; by default 15 per dot that has a choice, plus 1000.
+    readable : bool
+        Every number reads as its own (:func:`repair` where it does not); False leaves the
+        search's places as they are, misattached or merged numbers too.
 
     Returns
     -------
     boxes : ndarray, shape (K, 4)
     placed : ndarray of bool
-        False where no overlap-free place was found.
+        False where no overlap-free place was found (with ``readable``, none that reads as
+        its own either).
     on_line : ndarray of bool
         True where the chosen place covers part of the hidden line.
     """
@@ -425,11 +575,12 @@ def place_labels(xy, sizes, radius, area, line_pts, line_step, marker_radius=Non
     k = len(xy)
     if k == 0:
         return np.zeros((0, 4)), np.zeros(0, bool), np.zeros(0, bool)
+    radii = dot_radii(k, radius, marker_radius)
     cand, base = candidate_boxes(xy, sizes, radius)
     C = cand.shape[1]
     flat = cand.reshape(-1, 4)
     owner = np.repeat(np.arange(k), C)
-    allowed = allowed_boxes(flat, xy, dot_radii(k, radius, marker_radius), area)
+    allowed = allowed_boxes(flat, xy, radii, area)
     cost, covers = label_costs(base, flat, allowed, line_pts, line_step)
     ch = Choice(cost.reshape(k, C), *conflicts(flat, owner, allowed), np.full(k, -1),
                 np.zeros(k * C, np.int64))
@@ -442,7 +593,91 @@ def place_labels(xy, sizes, radius, area, line_pts, line_step, marker_radius=Non
         anneal(ch, movable, rng,
                iterations if iterations is not None else 15 * len(movable) + 1000)
         settle(ch, movable)
+    if readable:
+        trouble = misread(_chosen(cand, ch, covers)[0], xy, ch.choice >= 0, READ_SLACK_MM)
+        if trouble.any():
+            more = close_boxes(xy, sizes, radius)
+            cand, ch, covers = _repaired(ch, cand, (allowed, covers), more, xy, radii, area,
+                                         (line_pts, line_step), trouble, rng)
     return _chosen(cand, ch, covers)
+
+
+def _repaired(ch, cand, known, more, xy, radii, area, line, trouble, rng):
+    """:func:`repair` with the ``more`` candidates (boxes, base costs) after ``cand``, whose
+    allowed boxes and line covers are ``known``: the joined candidates, the new state, the
+    joined covers."""
+    k = len(xy)
+    flat = more[0].reshape(-1, 4)
+    ok = allowed_boxes(flat, xy, radii, area)
+    cost, covers = label_costs(more[1], flat, ok, *line)
+
+    def joined(a, b):
+        return np.concatenate([a.reshape(k, -1), b.reshape(k, -1)], axis=1)
+    new = repair(ch, np.concatenate([cand, more[0]], axis=1), xy,
+                 joined(known[0], ok).reshape(-1), joined(ch.cost, cost), trouble, rng)
+    return np.concatenate([cand, more[0]], axis=1), new, joined(known[1], covers).reshape(-1)
+
+
+def misread(boxes, xy, chosen=None, slack=0.0):
+    """Which of the labels ``boxes`` (K, 4) of the dots ``xy`` do not read as their own:
+    nearer another dot (:func:`misattached`) or read as one number with another
+    (:func:`merged_pairs`). Only the ``chosen`` ones count (default all)."""
+    chosen = np.ones(len(xy), bool) if chosen is None else np.asarray(chosen, bool)
+    bad = np.zeros(len(xy), bool)
+    ids = np.flatnonzero(chosen)
+    if len(ids) == 0:
+        return bad
+    bad[ids] = misattached(boxes[ids], xy[ids], slack)
+    bad[ids[merged_pairs(boxes[ids], slack).reshape(-1)]] = True
+    return bad
+
+
+def repair(ch, cand, xy, allowed, cost, trouble, rng, steps=None):
+    """The search again where labels do not read as their own (``trouble``, per dot): no
+    candidate nearer another dot, a pair that would read as one counted as an overlap, the
+    labels of the dots around the trouble searched again (a greedy start for those that lost
+    their place, annealing, settling), the others kept where they are.
+
+    Parameters
+    ----------
+    ch : Choice
+        The search's state; its candidates are the first of ``cand``'s.
+    cand : ndarray, shape (K, C, 4)
+    allowed : ndarray of bool, shape (K * C,)
+    cost : ndarray, shape (K, C)
+
+    Returns
+    -------
+    Choice
+        A new search state over ``cand``; where a label still has no place, it overlaps (or
+        reads as one with) another, and :func:`place_labels` reports it unplaced.
+    """
+    k, C = cost.shape
+    flat = cand.reshape(-1, 4)
+    far = misattached(cand, xy, READ_SLACK_MM)
+    cost = np.where(far, np.inf, cost)
+    new = Choice(cost, *conflicts(flat, np.repeat(np.arange(k), C), allowed & ~far.reshape(-1),
+                                  merging=True), np.full(k, -1), np.zeros(k * C, np.int64))
+    for i in np.flatnonzero(ch.choice >= 0):
+        if not far[i, ch.choice[i]]:
+            _choose(new.ptr, new.nbr, new.choice, new.overlap, C, i, ch.choice[i])
+    # every label that one of the trouble's could meet: their dots lie within twice the
+    # reach of a candidate from its dot
+    corner = np.maximum(np.abs(cand[..., [0, 2]] - xy[:, None, 0:1]).max(axis=2),
+                        np.abs(cand[..., [1, 3]] - xy[:, None, 1:2]).max(axis=2))
+    reach = 2 * math.sqrt(2) * float(corner.max())
+    region = np.zeros(k, bool)
+    for near in cKDTree(xy).query_ball_point(xy[trouble], reach):
+        region[near] = True
+    n_ok = np.isfinite(cost).sum(axis=1)
+    lost = np.flatnonzero(region & (new.choice < 0))
+    _greedy(cost, new.ptr, new.nbr, new.choice, new.overlap,
+            lost[np.argsort(n_ok[lost], kind="stable")], np.asarray(n_ok, np.int64))
+    movable = np.flatnonzero(region & (n_ok > 1))
+    if len(movable):
+        anneal(new, movable, rng, steps if steps is not None else 15 * len(movable) + 1000)
+        settle(new, movable)
+    return new
 
 
 def _chosen(cand, ch, covers):

@@ -18,7 +18,7 @@ from .chords import (chord_deviation, drop_offenders, optimal_dots, refill_dots,
 from .dots import place_dots
 from ..errors import UsageError
 from ..drawing.fonts import BOLD, REGULAR, register_fonts
-from .labels import place_labels
+from .labels import merged_pairs, misattached, place_labels
 from ..drawing.line import Line
 from ..polyline import arclength, resample
 from .template import DIFFICULTY_DOTS, PAGES_MM, Template
@@ -741,7 +741,9 @@ def _color(n, k, template: Template):
 
 
 def check_puzzle(p: Puzzle) -> dict:
-    """The contract's invariants, counted: overlaps, spacing, ambiguity, margins, on-line."""
+    """The contract's invariants, counted: overlaps, spacing, ambiguity, margins, on-line,
+    numbers misattached (nearer another dot than their own) and pairs merged (side by side,
+    reading as one number)."""
     xy, boxes, r = p.dots, p.labels, p.dot_radius_mm
     k = len(xy)
     lab_lab = 0
@@ -771,7 +773,11 @@ def check_puzzle(p: Puzzle) -> dict:
             on_line += 1
     return {"label_label_overlaps": lab_lab, "label_dot_overlaps": lab_dot,
             "min_dot_gap_mm": float(d.min()) if k > 1 else math.inf, "ambiguous": amb,
-            "labels_outside": outside, "labels_clear_of_line": 1 - on_line / max(k, 1)}
+            "labels_outside": outside, "labels_clear_of_line": 1 - on_line / max(k, 1),
+            # every number reads as its own: nearer its dot than any other, and never run
+            # together with another side by side
+            "labels_misattached": int(misattached(boxes, xy).sum()),
+            "labels_merged": len(merged_pairs(boxes))}
 
 
 def puzzle_to_dict(p: Puzzle) -> dict:
