@@ -80,9 +80,11 @@ SLIDE_BESIDE = (-0.25, 0.25)
 
 def close_boxes(xy, sizes, radius):
     """(K, E, 4) more candidate boxes near each dot, for :func:`repair`; and (E,) base costs
-    on :func:`candidate_boxes`' scale (its ring cost read between its rings)."""
+    on :func:`candidate_boxes`' scale (its ring cost read between its rings). ``radius``:
+    each dot's, (K,) (a marker's is larger), or one for all."""
     xy = np.asarray(xy, float)
     w, h = sizes[:, 0][:, None], sizes[:, 1][:, None]
+    radius = np.broadcast_to(np.asarray(radius, float), (len(xy),))[:, None]
     ways = []             # (ax, ay, fx, fy): centre at a (r + gap) + f (w, h)
     for k in range(DIRECTIONS):
         ang = -math.pi / 4 + (k + 0.5) * 2 * math.pi / DIRECTIONS
@@ -98,8 +100,9 @@ def close_boxes(xy, sizes, radius):
             cx = xy[:, 0][:, None] + ax * (radius + gap) + fx * w
             cy = xy[:, 1][:, None] + ay * (radius + gap) + fy * h
             boxes.append(np.concatenate([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2], axis=1))
-            ang = math.atan2(ay * (radius + gap) + fy * float(h.mean()),
-                             ax * (radius + gap) + fx * float(w.mean()))
+            r = float(radius.mean())
+            ang = math.atan2(ay * (r + gap) + fy * float(h.mean()),
+                             ax * (r + gap) + fx * float(w.mean()))
             ring = float(np.interp(gap, RINGS_MM, np.arange(len(RINGS_MM))))
             costs.append(ring * 3.0 + 0.4 * (1 - math.cos(ang + math.pi / 4)))
     return np.stack(boxes, axis=1), np.array(costs)
@@ -537,7 +540,7 @@ def settle(ch, movable, sweeps=3):
 
 
 def place_labels(xy, sizes, radius, area, line_pts, line_step, marker_radius=None,
-                 seed=0, iterations=None, readable=True):
+                 seed=0, iterations=None, readable=True, unread=False):
     """Choose a box for every dot's number.
 
     Parameters
@@ -561,6 +564,9 @@ def place_labels(xy, sizes, radius, area, line_pts, line_step, marker_radius=Non
     readable : bool
         Every number reads as its own (:func:`repair` where it does not); False leaves the
         search's places as they are, misattached or merged numbers too.
+    unread : bool
+        Also return which labels are unplaced only for want of a place that reads as its
+        own (the search had found them one free of overlaps).
 
     Returns
     -------
@@ -570,11 +576,14 @@ def place_labels(xy, sizes, radius, area, line_pts, line_step, marker_radius=Non
         its own either).
     on_line : ndarray of bool
         True where the chosen place covers part of the hidden line.
+    unread : ndarray of bool
+        With ``unread``.
     """
     xy = np.asarray(xy, float)
     k = len(xy)
     if k == 0:
-        return np.zeros((0, 4)), np.zeros(0, bool), np.zeros(0, bool)
+        return (np.zeros((0, 4)), np.zeros(0, bool), np.zeros(0, bool)) + \
+            ((np.zeros(0, bool),) if unread else ())
     radii = dot_radii(k, radius, marker_radius)
     cand, base = candidate_boxes(xy, sizes, radius)
     C = cand.shape[1]
@@ -593,13 +602,16 @@ def place_labels(xy, sizes, radius, area, line_pts, line_step, marker_radius=Non
         anneal(ch, movable, rng,
                iterations if iterations is not None else 15 * len(movable) + 1000)
         settle(ch, movable)
+    out = _chosen(cand, ch, covers)
+    free = out[1]
     if readable:
-        trouble = misread(_chosen(cand, ch, covers)[0], xy, ch.choice >= 0, READ_SLACK_MM)
+        trouble = misread(out[0], xy, ch.choice >= 0, READ_SLACK_MM)
         if trouble.any():
-            more = close_boxes(xy, sizes, radius)
-            cand, ch, covers = _repaired(ch, cand, (allowed, covers), more, xy, radii, area,
-                                         (line_pts, line_step), trouble, rng)
-    return _chosen(cand, ch, covers)
+            # close to each dot as drawn: the start and end markers are larger
+            more = close_boxes(xy, sizes, radii - 0.25)
+            out = _chosen(*_repaired(ch, cand, (allowed, covers), more, xy, radii, area,
+                                     (line_pts, line_step), trouble, rng))
+    return out + ((free & ~out[1],) if unread else ())
 
 
 def _repaired(ch, cand, known, more, xy, radii, area, line, trouble, rng):
@@ -613,9 +625,10 @@ def _repaired(ch, cand, known, more, xy, radii, area, line, trouble, rng):
 
     def joined(a, b):
         return np.concatenate([a.reshape(k, -1), b.reshape(k, -1)], axis=1)
-    new = repair(ch, np.concatenate([cand, more[0]], axis=1), xy,
-                 joined(known[0], ok).reshape(-1), joined(ch.cost, cost), trouble, rng)
-    return np.concatenate([cand, more[0]], axis=1), new, joined(known[1], covers).reshape(-1)
+    cand = np.concatenate([cand, more[0]], axis=1)
+    new = repair(ch, cand, xy, joined(known[0], ok).reshape(-1), joined(ch.cost, cost), trouble,
+                 rng)
+    return cand, new, joined(known[1], covers).reshape(-1)
 
 
 def misread(boxes, xy, chosen=None, slack=0.0):

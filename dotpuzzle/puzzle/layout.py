@@ -574,7 +574,8 @@ def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, 
         with t("labels"):
             # numbers keep off the given details as off the line
             printed = np.vstack([q] + [resample(d, 0.25)[0] for d in details_mm])
-            boxes, placed, fpt, bad = _fit_labels(q, idx, lay, g, template, seed, printed, fpt)
+            boxes, placed, fpt, bad = _fit_labels(q, idx, lay, g, template, seed, printed, fpt,
+                                                  shaped[3])
         unplaced = int((~placed).sum())
         if unplaced == 0 and bad <= 0.02 * len(idx):
             return _better(best, (*shaped, boxes, placed, fpt, bad))
@@ -642,12 +643,13 @@ def _dropping_unplaced(q, idx, jump, boxes, placed, bad, lay, g: _Geometry, seed
     return idx, jump, boxes, placed, bad
 
 
-def _numbers(q, idx, sizes, lay, g: _Geometry, printed, seed):
+def _numbers(q, idx, sizes, lay, g: _Geometry, printed, seed, unread=False):
     """:func:`.labels.place_labels` for the dots ``q[idx]``: their numbers' boxes, which
-    were placed, which lie on the ``printed`` lines; the two ends keep clear of their
+    were placed, which lie on the ``printed`` lines (and with ``unread``, which are unplaced
+    only for want of a place that reads as their own); the two ends keep clear of their
     markers."""
     return place_labels(q[idx], sizes, g.radius, lay.picture, printed, 0.25,
-                        {0: g.marker, len(idx) - 1: g.marker}, seed)
+                        {0: g.marker, len(idx) - 1: g.marker}, seed, unread=unread)
 
 
 # Numbers whose boxes would cover more than this share of the picture area never all found
@@ -655,29 +657,42 @@ def _numbers(q, idx, sizes, lay, g: _Geometry, printed, seed):
 # smallest is
 CROWDED = 0.08
 
+#: At most this share of the numbers (and at least one) may find no place that reads as their
+#: own at a size, their dots dropped (:func:`_shape_puzzle`) rather than every number printed
+#: smaller: one dot crowded by four others took a hard puzzle's 150 numbers from 12 pt to 7
+UNREAD_SHARE = 0.02
+
 
 def _fit_labels(q, idx, lay, g: _Geometry, template: Template, seed, printed=None,
-                start_pt=None):
+                start_pt=None, fixed=None):
     """Numbers for every dot: at ``start_pt`` (default the template's size), else smaller,
     down to :data:`MIN_LABEL_PT`, until all are placed and at most 2% lie on the hidden line
-    (or on the ``printed`` points, default the line ``q``). Returns the boxes, which were
-    placed, the size and how many numbers are unplaced or on the line."""
+    (or on the ``printed`` points, default the line ``q``); or until the only ones unplaced
+    are a few (:data:`UNREAD_SHARE`) that find no place reading as their own, whose dots can
+    go (not the ends, nor the ``fixed`` ones). Returns the boxes, which were placed, the size
+    and how many numbers are unplaced or on the line."""
     fpt = template.label_font_pt if start_pt is None else start_pt
     printed = q if printed is None else printed
     x0, y0, x1, y1 = lay.picture
     room = CROWDED * (x1 - x0) * (y1 - y0)
+    keep = np.zeros(len(idx), bool) if fixed is None else np.array(fixed, bool)
+    keep[[0, -1]] = True
     best = None
     while True:
         sizes = _label_sizes(len(idx), fpt)
         if fpt > MIN_LABEL_PT and (sizes[:, 0] * sizes[:, 1]).sum() > room:
             fpt = max(MIN_LABEL_PT, round(fpt * 0.85, 2))
             continue
-        boxes, placed, on_line = _numbers(q, idx, sizes, lay, g, printed, seed)
+        boxes, placed, on_line, unread = _numbers(q, idx, sizes, lay, g, printed, seed, True)
         bad = int((~placed).sum()) + int((on_line & placed).sum())
         if best is None or bad < best[0]:
             best = (bad, boxes, placed, fpt)
-        if (~placed).sum() == 0 and on_line.sum() <= 0.02 * len(idx) or fpt <= MIN_LABEL_PT:
+        clear = on_line.sum() <= 0.02 * len(idx)
+        if (~placed).sum() == 0 and clear or fpt <= MIN_LABEL_PT:
             break
+        if clear and np.array_equal(~placed, unread) and not (unread & keep).any() \
+                and unread.sum() <= max(1, UNREAD_SHARE * len(idx)):
+            return boxes, placed, fpt, bad
         fpt = max(MIN_LABEL_PT, round(fpt * 0.85, 2))
     return best[1], best[2], best[3], best[0]
 
