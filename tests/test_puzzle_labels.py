@@ -246,3 +246,49 @@ def test_conflicts_with_merging_add_the_pairs_that_read_as_one():
     want = {(int(i), int(j)) for i, j in zip(A[keep][over | merge], B[keep][over | merge])}
     got = {(j, int(m)) for j in range(len(flat)) for m in mnbr[mptr[j]:mptr[j + 1]]}
     assert got == want and len(mnbr) > len(nbr) and (merge & ~over).any()
+
+
+def _hairpin_line(n_runs=8, length=900.0, apart=14.0):
+    """A Line (working px) that runs back and forth beside itself: ``n_runs`` runs ``apart``
+    px apart, joined by half circles, as straight Bezier segments."""
+    from dotpuzzle.drawing.line import Line
+    pts = []
+    for j in range(n_runs):
+        x = np.arange(0.0, length, 1.0)
+        pts.append(np.stack([x if j % 2 == 0 else length - x, np.full(len(x), j * apart)], 1))
+    pts = np.vstack(pts)
+    beziers = np.stack([pts[:-1], pts[:-1] + (pts[1:] - pts[:-1]) / 3,
+                        pts[:-1] + 2 * (pts[1:] - pts[:-1]) / 3, pts[1:]], 1)
+    return Line(beziers=beziers, points=pts, level=2, features=(), stats={})
+
+
+def test_a_puzzle_of_a_line_beside_itself_reads_and_its_check_counts():
+    """A whole puzzle whose line runs back beside itself, runs about a number's height apart
+    on the page: check_puzzle finds no number misattached or merged, all clear of the line
+    and inside the margins; and it counts a number moved next to another dot, and two set
+    side by side."""
+    from dataclasses import replace
+    from dotpuzzle.puzzle.layout import check_puzzle, layout_puzzle
+    from dotpuzzle.puzzle.template import load_template
+    pz = layout_puzzle(_hairpin_line(), lambda xy: np.asarray(xy, float),
+                       load_template("classroom"), 150)
+    c = check_puzzle(pz)
+    assert pz.n_dots >= 140
+    assert c["labels_misattached"] == 0 and c["labels_merged"] == 0
+    assert c["label_label_overlaps"] == 0 and c["labels_outside"] == 0
+    assert c["labels_clear_of_line"] >= 0.98
+    # the same numbers without the repair read as others' here
+    sizes = pz.labels[:, 2:] - pz.labels[:, :2]
+    old, _, _ = L.place_labels(pz.dots, sizes, pz.dot_radius_mm, pz.layout.picture,
+                               pz.path_mm, 0.25, readable=False)
+    assert L.misread(old, pz.dots).sum() > 0
+    # a number moved beside the next dot, beyond it; and one set just right of another
+    boxes = pz.labels.copy()
+    w, h = sizes[5]
+    d = pz.dots[6] - pz.dots[5]
+    far = pz.dots[6] + d / np.hypot(*d) * (pz.dot_radius_mm + 0.3 + max(w, h))
+    boxes[5] = [far[0] - w / 2, far[1] - h / 2, far[0] + w / 2, far[1] + h / 2]
+    boxes[40] = boxes[20] + [boxes[20, 2] - boxes[20, 0] + 0.1, 0, boxes[20, 2] - boxes[20, 0]
+                             + 0.1, 0]
+    moved = check_puzzle(replace(pz, labels=boxes))
+    assert moved["labels_misattached"] >= 1 and moved["labels_merged"] >= 1
