@@ -561,3 +561,192 @@ def test_serve_refuses_bad_options(capsys, argv, words):
     err = capsys.readouterr().err
     assert err.startswith("dotpuzzle: ") and words in err and err.count("\n") == 1, err
 
+
+
+# -- hostile clients: slow bodies, other sites, uploads left half-way -------------------------
+
+def _multipart(photo_bytes, name="a.jpg", boundary="b0undary"):
+    head = (f"--{boundary}\r\nContent-Disposition: form-data; name=\"photo\"; "
+            f"filename=\"{name}\"\r\nContent-Type: image/jpeg\r\n\r\n").encode()
+    return head + photo_bytes + f"\r\n--{boundary}--\r\n".encode(), boundary
+
+
+def _request_head(port, path, length, boundary, extra=""):
+    return (f"POST {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nContent-Length: {length}\r\n"
+            f"Content-Type: multipart/form-data; boundary={boundary}\r\n{extra}\r\n").encode()
+
+
+def _answer(sock):
+    """Status and JSON body of a raw socket's HTTP answer (read to the end)."""
+    data = b""
+    while chunk := sock.recv(65536):
+        data += chunk
+    head, _, body = data.partition(b"\r\n\r\n")
+    return int(head.split()[1]), json.loads(body) if body.strip() else None
+
+
+@pytest.fixture
+def live(tmp_path):
+    """A real server on loopback (uvicorn in a thread): one worker, no queue, bodies limited
+    to 4 s."""
+    import socket
+    import threading
+    import time
+    import uvicorn
+    sock = socket.socket()
+    sock.bind(("127.0.0.1", 0))
+    app = create_app(workers=1, queue=0, work_size=64, tmp_root=str(tmp_path), warm=False,
+                     body_seconds=4)
+    srv = uvicorn.Server(uvicorn.Config(app, log_level="warning", access_log=False))
+    th = threading.Thread(target=srv.run, kwargs={"sockets": [sock]}, daemon=True)
+    th.start()
+    t0 = time.time()
+    while not srv.started:
+        assert th.is_alive() and time.time() - t0 < 90, "the server did not start"
+        time.sleep(0.05)
+    yield app, sock.getsockname()[1]
+    srv.should_exit = True
+    th.join(30)
+    sock.close()
+
+
+def test_slow_uploads_hold_no_worker_and_are_cut_at_the_time_limit(live, photos):
+    """Three clients trickling a valid upload a byte at a time (more than workers + queue)
+    leave the pool free: a normal request is served meanwhile; each slow body is refused
+    (408, JSON) at its time limit."""
+    import socket
+    import threading
+    import time
+    import httpx
+    app, port = live
+    pool, ran = app.state.pool, []
+    real_run = pool.run
+
+    async def quick(name, *args, **kw):       # a worker's real job, without the engine's
+        ran.append(name)                      # first compile (a minute on a loaded machine)
+        return {"job": name, "slept": await real_run("sleep", 0)}
+    pool.run = quick
+    body, boundary = _multipart((photos / "chelsea.jpg").read_bytes())
+    slow = []
+    for _ in range(3):
+        s = socket.create_connection(("127.0.0.1", port))
+        s.sendall(_request_head(port, "/api/puzzle", len(body), boundary) + body[:200])
+        slow.append(s)
+    stop = threading.Event()
+
+    def trickle():
+        for i in range(200, len(body)):
+            if stop.wait(0.05):
+                return
+            for s in slow:
+                try:
+                    s.send(body[i:i + 1])
+                except OSError:
+                    pass
+    th = threading.Thread(target=trickle, daemon=True)
+    th.start()
+    time.sleep(0.5)                              # the slow requests have reached the app
+    t0 = time.time()
+    try:
+        r = httpx.post(f"http://127.0.0.1:{port}/api/puzzle?format=json", timeout=120,
+                       files={"photo": ("chelsea.jpg", (photos / "chelsea.jpg").read_bytes(),
+                                        "image/jpeg")}, data={"dots": "20"})
+        assert r.status_code == 200, r.text
+        assert r.json() == {"job": "puzzle", "slept": 0} and ran == ["puzzle"]
+        answers = [_answer(s) for s in slow]
+    finally:
+        stop.set()
+        th.join(5)
+        for s in slow:
+            s.close()
+    assert all(status == 408 for status, _ in answers), answers
+    assert all("longer than 4 s" in body["error"] and body["field"] == "photo"
+               for _, body in answers)
+    assert time.time() - t0 < 60 and app.state.reading == 0
+    assert list(Path(app.state.tmp_root).iterdir()) == []
+
+
+def test_a_client_that_leaves_mid_upload_is_one_log_line(live, photos, caplog):
+    import socket
+    import time
+    app, port = live
+    body, boundary = _multipart((photos / "chelsea.jpg").read_bytes())
+    with caplog.at_level(logging.INFO, logger="dotpuzzle.web"):
+        with socket.create_connection(("127.0.0.1", port)) as s:
+            s.sendall(_request_head(port, "/api/puzzle", len(body), boundary) +
+                      body[:len(body) // 2])
+            time.sleep(0.3)
+        t0 = time.time()
+        while time.time() - t0 < 10 and not any(r.name == "dotpuzzle.web"
+                                                for r in caplog.records):
+            time.sleep(0.05)
+    records = [r for r in caplog.records if r.name == "dotpuzzle.web"]
+    assert [r.levelno for r in records] == [logging.INFO], [r.getMessage() for r in records]
+    assert records[0].exc_info is None and "\n" not in records[0].getMessage()
+    line = json.loads(records[0].getMessage())
+    assert line["path"] == "/api/puzzle" and line["status"] == 499
+    assert list(Path(app.state.tmp_root).iterdir()) == []
+
+
+def test_requests_from_another_site_are_refused(client, photos):
+    evil = {"origin": "http://evil.example"}
+    r = post(client, "/api/puzzle", photos / "chelsea.jpg", {"dots": "20"}, headers=evil)
+    assert_error(r, 403, None, "another web site")
+    for origin in ("null", "http://testserver:8080", "https://testserver", "http://[::1"):
+        assert_error(client.post("/api/preview", headers={"origin": origin}), 403)
+    assert_error(client.get("/api/options", headers=evil), 403)
+    # the page's own origin, and none at all (curl, scripts): served
+    own = {"origin": "http://testserver"}
+    assert_error(client.post("/api/puzzle?format=docx", headers=own, files={
+        "photo": ("a.jpg", b"x", "image/jpeg")}), 400, "format")
+    assert client.get("/api/options", headers={"origin": "http://TESTSERVER:80"}).status_code \
+        == 200
+    assert client.get("/api/options").status_code == 200
+
+
+def test_a_bad_mask_is_named_by_its_own_name(client, photos, tmp_root):
+    files = {"photo": ("chelsea.jpg", (photos / "chelsea.jpg").read_bytes(), "image/jpeg"),
+             "mask": ("rosie-mask.png", b"this is no picture", "image/png")}
+    for path in ("/api/puzzle", "/api/preview"):
+        r = client.post(path, files=files, data={"subject": "mask", "dots": "20"})
+        assert_error(r, 400, "mask", "rosie-mask.png")
+        text = r.json()["error"]
+        assert str(tmp_root) not in text and "upload-" not in text and "Error)" not in text, text
+        assert text.startswith("mask rosie-mask.png: not a picture that can be read")
+
+
+def test_serve_stopped_by_ctrl_c_leaves_nothing_in_tmpdir(tmp_path):
+    """``dotpuzzle serve`` until Ctrl-C: its request folder and the fork server's socket
+    folder (``pymp-*``) are gone from TMPDIR afterwards."""
+    import os
+    import signal
+    import socket
+    import subprocess
+    import sys
+    import time
+    import httpx
+    tmp = tmp_path / "tmpdir"
+    tmp.mkdir()
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    p = subprocess.Popen([sys.executable, "-c", "from dotpuzzle.cli.main import entry; entry()",
+                          "serve", "--port", str(port), "--workers", "1"],
+                         env=dict(os.environ, TMPDIR=str(tmp)), stderr=subprocess.PIPE,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        t0, up = time.time(), False
+        while not up and time.time() - t0 < 120 and p.poll() is None:
+            try:
+                up = httpx.get(f"http://127.0.0.1:{port}/healthz", timeout=2).text == "ok"
+            except httpx.HTTPError:
+                time.sleep(0.2)
+        assert up, "the server did not start"
+        assert any(f.name.startswith("pymp-") for f in tmp.iterdir())     # the fork server's
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=60)
+    finally:
+        p.kill()
+    assert p.returncode == 0, err
+    assert b"Traceback" not in err
+    assert list(tmp.iterdir()) == []

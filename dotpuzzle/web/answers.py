@@ -8,6 +8,7 @@ import tempfile
 from pathlib import Path
 from urllib.parse import quote
 
+from starlette.requests import ClientDisconnect
 from starlette.responses import JSONResponse, Response
 
 from ..errors import DotpuzzleError, InputError
@@ -20,6 +21,9 @@ log = logging.getLogger("dotpuzzle.web")
 #: Photos in one book, and the book's upload cap (each photo is still capped at MAX_UPLOAD).
 MAX_BOOK_PHOTOS = 30
 MAX_BOOK_UPLOAD = 100 * MB
+#: Request bodies read at once. Uploads arrive before a request asks the pool for a place, so
+#: slow clients hold no worker; this bounds the disk and files they may hold meanwhile.
+MAX_READING = 32
 
 
 class Refused(Exception):
@@ -43,6 +47,8 @@ def refused(e: Exception) -> Refused:
         return e
     if isinstance(e, ClientGone):
         return Refused(499, "the client left before its turn")
+    if isinstance(e, ClientDisconnect):     # not the server's fault: the request's log line
+        return Refused(499, "the client left during its upload")
     if isinstance(e, Busy):
         return Refused(503, f"The server is busy making other puzzles; try again in "
                             f"{e.retry_after} s.", None, {"retry-after": str(e.retry_after)})
@@ -90,14 +96,40 @@ def parse(form, known=opt.FIELDS, sets=()):
     return opt.parse(fields, has_mask=mask is not None, known=known, sets=sets), mask
 
 
+@contextlib.contextmanager
+def reading(request):
+    """Room for one more body being read, or :class:`Refused` 503 at once."""
+    st = request.app.state
+    if st.reading >= MAX_READING:
+        raise Refused(503, "too many uploads are arriving at once; try again in a few seconds",
+                      None, {"retry-after": "5"})
+    st.reading += 1
+    try:
+        yield
+    finally:
+        st.reading -= 1
+
+
+async def form(request, where, max_bytes=None, max_files=2):
+    """The request's form read into ``where``, within the app's caps and time limit."""
+    st = request.app.state
+    with reading(request):
+        return await read_form(request, where, max_bytes or st.max_upload, max_files,
+                               st.body_seconds)
+
+
 async def answer(request, work, max_bytes=None, max_files=2):
-    """Admit the request, read its form into its folder, run ``work(form, folder)``."""
+    """Read the request's form into its folder, then admit it and run ``work(form, folder)``.
+
+    The body is read (capped, time-limited) before the pool is asked for a place: a slow
+    upload holds no worker place, so it cannot keep other requests out.
+    """
     pool = request.app.state.pool
     try:
-        with pool.admit(), folder(request) as where:
-            form = await read_form(request, where, max_bytes or request.app.state.max_upload,
-                                   max_files)
-            return await work(form, where)
+        with folder(request) as where:
+            got = await form(request, where, max_bytes, max_files)
+            with pool.admit():
+                return await work(got, where)
     except Exception as e:  # noqa: BLE001 - every failure is answered as JSON
         r = refused(e)
         return error_response(r.status, r.message, r.field, r.headers)

@@ -13,7 +13,9 @@ Routes::
                          a line of progress per photo, then the PDF (base64)
 
 Every error is JSON ``{"error": "...", "field": "..."}``: 400 a bad photo or option (``field``
-names the form field), 413 an upload over the cap, 503 every worker busy (Retry-After) or a
+names the form field), 403 a request from another site's page (its ``Origin`` not this
+server's), 408 an upload that took longer than its time limit, 413 an upload over the cap,
+503 every worker busy (Retry-After) or a
 job stopped at the time limit, 500 an internal error; never a traceback.
 """
 from __future__ import annotations
@@ -26,6 +28,7 @@ import shutil
 import tempfile
 import time
 from importlib import resources
+from urllib.parse import urlsplit
 
 from starlette.applications import Starlette
 from starlette.exceptions import HTTPException
@@ -37,7 +40,7 @@ from . import answers as ans
 from . import options as opt
 from .book import book
 from .pool import Pool
-from .upload import MAX_UPLOAD
+from .upload import BODY_SECONDS, MAX_UPLOAD
 
 log = logging.getLogger("dotpuzzle.web")
 
@@ -62,7 +65,8 @@ async def puzzle(request: Request):
         opts, mask = ans.parse(form, sets=request.app.state.sets)
         out = await request.app.state.pool.run(
             "puzzle", str(photo.path), photo.name, opts, request.app.state.work_size, fmt, page,
-            mask and str(mask.path), gone=request.is_disconnected)
+            mask and str(mask.path), mask_name=mask and mask.name,
+            gone=request.is_disconnected)
         if fmt == "json":
             return JSONResponse(out, headers={"cache-control": "no-store"})
         if fmt == "png":
@@ -78,7 +82,8 @@ async def preview(request: Request):
         opts, mask = ans.parse(form, sets=request.app.state.sets)
         summary, pages = await request.app.state.pool.run(
             "preview", str(photo.path), photo.name, opts, request.app.state.work_size,
-            mask and str(mask.path), gone=request.is_disconnected)
+            mask and str(mask.path), mask_name=mask and mask.name,
+            gone=request.is_disconnected)
         for key, png in zip(("worksheet", "key"), pages):
             summary[key] = "data:image/png;base64," + base64.b64encode(png).decode()
         return JSONResponse(summary, headers={"cache-control": "no-store"})
@@ -142,8 +147,35 @@ async def _http_error(request, exc: HTTPException):
 
 # -- the app -------------------------------------------------------------------------------
 
+_PORTS = {"http": 80, "https": 443, "ws": 80, "wss": 443}
+
+
+def _origin(url: str):
+    """``(scheme, host, port)`` of an origin or URL; None for ``null`` or one that is not."""
+    try:
+        u = urlsplit(url.strip().lower())
+        return (u.scheme, u.hostname, u.port or _PORTS.get(u.scheme)) if u.hostname else None
+    except ValueError:
+        return None
+
+
+def same_origin(scope) -> bool:
+    """Does the request come from this server's own page, or from no page at all?
+
+    A browser says which page sent a request in ``Origin`` (on every POST, same-origin ones
+    included); a request without one (curl, a script, the CLI) is no other site's. The
+    server's own origin is the scheme it was reached by and the Host the client asked for.
+    """
+    headers = dict(scope.get("headers") or [])
+    if b"origin" not in headers:
+        return True
+    own = _origin(f"{scope.get('scheme', 'http')}://{headers.get(b'host', b'').decode('latin-1')}")
+    return own is not None and _origin(headers[b"origin"].decode("latin-1")) == own
+
+
 class _LogAndHeaders:
-    """One structured log line per request, and the security headers on every answer."""
+    """One structured log line per request, the security headers on every answer, and the
+    guards: the Host a loopback server answers to, and requests from other sites refused."""
 
     def __init__(self, app, allowed_hosts=None):
         self.app = app
@@ -160,8 +192,13 @@ class _LogAndHeaders:
         if scope["type"] != "http":
             return await self.app(scope, receive, send)
         t0 = time.perf_counter()
-        app = self.app if self._host_ok(scope) else ans.error_response(
-            400, "this page answers only at the address it was started on (localhost)")
+        app = self.app
+        if not self._host_ok(scope):
+            app = ans.error_response(
+                400, "this page answers only at the address it was started on (localhost)")
+        elif not same_origin(scope):    # another site's page: it must not make us work
+            app = ans.error_response(403, "requests from another web site's page are refused: "
+                                          "use this server's own page")
         seen = {"status": 500, "size": 0, "upload": 0}
 
         async def recv():
@@ -186,7 +223,8 @@ class _LogAndHeaders:
 
 
 def create_app(workers=None, queue=None, timeout=60.0, work_size=1024, max_upload=MAX_UPLOAD,
-               tmp_root=None, allowed_hosts=None, warm=True, sets=(), paper=False) -> Starlette:
+               tmp_root=None, allowed_hosts=None, warm=True, sets=(), paper=False,
+               body_seconds=BODY_SECONDS) -> Starlette:
     """The web app (start it with uvicorn, or :func:`dotpuzzle.web.serve`).
 
     Parameters
@@ -202,6 +240,9 @@ def create_app(workers=None, queue=None, timeout=60.0, work_size=1024, max_uploa
         :func:`dotpuzzle.params.paper_sets` go before ``sets``, which still win.
     max_upload : int
         Bytes one request may upload.
+    body_seconds : float
+        Seconds one request's body may take to arrive (408 past it). Bodies are read before
+        the pool is asked for a place, so a slow client holds no worker meanwhile.
     tmp_root : path, optional
         Where request folders go (default: a new folder under the system's temporary one,
         removed when the app stops).
@@ -240,6 +281,8 @@ def create_app(workers=None, queue=None, timeout=60.0, work_size=1024, max_uploa
     app.state.work_size = int(work_size)
     app.state.sets = tuple(sets)
     app.state.max_upload = int(max_upload)
+    app.state.body_seconds = float(body_seconds)
+    app.state.reading = 0                    # bodies being read now (answers.MAX_READING)
     app.state.static = {name: _static_text(name) for name in STATIC}
     app.add_middleware(_LogAndHeaders, allowed_hosts=allowed_hosts)
     return app

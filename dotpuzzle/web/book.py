@@ -1,7 +1,7 @@
 """``POST /api/book``: several photos into one book, as ``dotpuzzle batch --book`` makes it.
 
 The photos are made one after another on the pool (the request holds one place in it, as any
-other); a photo that cannot be made is left out and named in the answer, as batch does. With
+other, once its photos are in); a photo that cannot be made is left out and named in the answer, as batch does. With
 ``Accept: application/x-ndjson`` the answer is a stream of JSON lines, one per photo made
 (``{"done": i, "total": n, "name": ..., "ok": ...}``), then ``{"done": n, "total": n,
 "pdf": BASE64, "skipped": [...]}``, or ``{"error": ...}`` if the book cannot be made; else
@@ -21,7 +21,6 @@ from starlette.responses import StreamingResponse
 from . import answers as web
 from . import options as opt
 from .pool import JobError
-from .upload import read_form
 
 
 def _photos(form, cap):
@@ -89,18 +88,16 @@ async def _whole(events, cleanup):
 async def book(request):
     """POST /api/book: the book's PDF, or its progress as JSON lines."""
     st = request.app.state
-    try:
-        ticket = st.pool.admit()
-    except Exception as e:  # noqa: BLE001 - Busy
-        r = web.refused(e)
-        return web.error_response(r.status, r.message, r.field, r.headers)
     folder = Path(tempfile.mkdtemp(prefix="req-", dir=st.tmp_root))
+    ticket = []                     # the pool's place, taken once the photos are in
 
     def cleanup():
         shutil.rmtree(folder, ignore_errors=True)
-        ticket.release()
+        while ticket:
+            ticket.pop().release()
     try:
-        form = await read_form(request, folder, web.MAX_BOOK_UPLOAD, web.MAX_BOOK_PHOTOS + 1)
+        form = await web.form(request, folder, web.MAX_BOOK_UPLOAD, web.MAX_BOOK_PHOTOS + 1)
+        ticket.append(st.pool.admit())
         photos = _photos(form, st.max_upload)
         opts, _ = web.parse(form, opt.FIELDS + opt.BOOK_FIELDS, st.sets)
         title, cover = web.book_fields(form)

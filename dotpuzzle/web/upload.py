@@ -3,10 +3,13 @@
 A multipart/form-data body is parsed chunk by chunk (python-multipart's push parser); each file
 is written to ``upload-<i>`` in the request's temporary folder under a name the server picks,
 so nothing the client sends names a path on the server. The whole body is capped while it
-streams: past the cap the request is refused (413) before the rest is read.
+streams: past the cap the request is refused (413) before the rest is read; and it is
+time-limited: a body still coming after ``seconds`` is refused (408), so a client that sends a
+byte a second holds nothing for long.
 """
 from __future__ import annotations
 
+import asyncio
 import unicodedata
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,6 +19,8 @@ MB = 1024 * 1024
 MAX_UPLOAD = 25 * MB
 MAX_FIELD_BYTES = 16 * 1024
 MAX_PARTS = 64
+#: Seconds one request's body may take to arrive (a whole upload, photos and fields).
+BODY_SECONDS = 120.0
 
 
 class UploadError(Exception):
@@ -135,15 +140,27 @@ class _Parser:
             self._out.close()
 
 
-async def read_form(request, folder, max_bytes: int = MAX_UPLOAD, max_files: int = 2) -> Form:
+async def read_form(request, folder, max_bytes: int = MAX_UPLOAD, max_files: int = 2,
+                    seconds: float = BODY_SECONDS) -> Form:
     """The request's form, its files written into ``folder``.
 
     Raises
     ------
     UploadError
         413 when the body passes ``max_bytes`` (said by Content-Length, or counted while it
-        streams), 400 when it is not a well-formed multipart form.
+        streams), 408 when it has not all come within ``seconds``, 400 when it is not a
+        well-formed multipart form.
     """
+    try:
+        async with asyncio.timeout(seconds):
+            return await _read_form(request, folder, max_bytes, max_files)
+    except TimeoutError:
+        raise UploadError(408, f"the upload took longer than {seconds:g} s to arrive; send it "
+                               f"again (a smaller photo, or a faster connection)",
+                          "photo") from None
+
+
+async def _read_form(request, folder, max_bytes, max_files) -> Form:
     from python_multipart.exceptions import FormParserError
     from python_multipart.multipart import MultipartParser
 

@@ -7,6 +7,7 @@ Importing this module loads the engine (the pool's fork server preloads it).
 """
 from __future__ import annotations
 
+import contextlib
 import time
 from pathlib import Path
 
@@ -48,6 +49,23 @@ def refusal(path, name, e: InputError) -> InputError:
                           "cannot be read here; save it as JPEG (on the iPhone: Settings, "
                           "Camera, Formats, Most Compatible) and try again")
     return _named(e, path, name)
+
+
+@contextlib.contextmanager
+def mask_named(mask, mask_name):
+    """An error about the uploaded mask in the client's words: its own file name, not the
+    server's path, in plain words, and for the form's field ``mask``."""
+    try:
+        yield
+    except InputError as e:
+        if not mask or str(mask) not in e.message:
+            raise
+        name = mask_name or "the mask"
+        why = e.message.replace(f"{mask}: ", "", 1).replace(str(mask), name)
+        if why.startswith("not a readable mask image"):
+            why = "not a picture that can be read (send the mask as PNG or JPEG, white " \
+                  "where the subject is)"
+        raise InputError(why, param="mask", value=name) from None
 
 
 def load(path, name, work_size):
@@ -135,9 +153,10 @@ def _preview_make(path, name, opts, work_size, mask=None):
                                     subject=found, jumps=kw.get("jumps", "draw"))
 
 
-def puzzle(path, name, opts, work_size, fmt="pdf", page=1, mask=None):
+def puzzle(path, name, opts, work_size, fmt="pdf", page=1, mask=None, mask_name=None):
     """One puzzle: PDF bytes (the CLI's), its ``--json`` dict, or a page as PNG bytes."""
-    drawing, pz = _make(path, name, opts, work_size, mask)
+    with mask_named(mask, mask_name):
+        drawing, pz = _make(path, name, opts, work_size, mask)
     if fmt == "png":
         return png_bytes(pz, PNG_DPI, key=page == 2)
     t0 = time.perf_counter()
@@ -148,10 +167,11 @@ def puzzle(path, name, opts, work_size, fmt="pdf", page=1, mask=None):
     return data
 
 
-def preview(path, name, opts, work_size, mask=None, dpi=PREVIEW_DPI):
+def preview(path, name, opts, work_size, mask=None, dpi=PREVIEW_DPI, mask_name=None):
     """Both pages as PNG and what the page shows beside them."""
     t0, c0 = time.perf_counter(), time.process_time()
-    drawing, pz = _preview_make(path, name, opts, work_size, mask)
+    with mask_named(mask, mask_name):
+        drawing, pz = _preview_make(path, name, opts, work_size, mask)
     out = api.result_json(drawing, puzzle=pz)
     summary = {k: out[k] for k in ("source", "level", "levels", "title") if k in out}
     summary["dots"] = len(out["dots"])
