@@ -34,8 +34,8 @@ from .walk.path import find_path
 from .timing import Timings
 
 __all__ = ["Drawing", "JUMPS", "LINE_PER_DOT", "ORIENTATIONS", "PAGES",
-           "check_level", "check_make_options", "default_title", "draw", "edges", "edges_json",
-           "make", "make_puzzle", "params_from", "photo_subject", "puzzle_edges", "result_json",
+           "check_level", "check_make_options", "check_subject", "default_title", "draw", "edges",
+           "edges_json", "make", "make_puzzle", "params_from", "photo_subject", "puzzle_edges", "result_json",
            "save_json", "subject_drawing", "subject_json", "subject_spec", "trace"]
 
 
@@ -249,16 +249,44 @@ def photo_subject(photo: Photo, subject="auto"):
 
     mode, value = subject_spec(subject)
     if mode == "rect":
-        (x0, y0), (x1, y1) = photo.to_work(value[:2]), photo.to_work(value[2:])
-        h, w = photo.image.shape[:2]
-        box = (max(0.0, x0), max(0.0, y0), min(float(w), x1), min(float(h), y1))
-        if box[2] - box[0] < 4 or box[3] - box[1] < 4:
-            raise UsageError(f"outside the photo ({photo.width}x{photo.height} pixels)",
-                             param="subject", value=",".join(f"{v:g}" for v in value))
-        return find_subject(photo.image, "rect", rect=box)
+        return find_subject(photo.image, "rect", rect=_subject_box(photo, value))
     if mode == "mask" and isinstance(value, str):
         value = load_mask(value, photo.image.shape[:2])
     return find_subject(photo.image, mode, mask=value)
+
+
+def _subject_box(photo: Photo, value):
+    """A subject rectangle (photo pixels) as the working pixels it covers of the photo.
+
+    Raises
+    ------
+    UsageError
+        It covers less than 4 working pixels either way (``param="subject"``).
+    """
+    (x0, y0), (x1, y1) = photo.to_work(value[:2]), photo.to_work(value[2:])
+    h, w = photo.image.shape[:2]
+    box = (max(0.0, x0), max(0.0, y0), min(float(w), x1), min(float(h), y1))
+    if box[2] - box[0] < 4 or box[3] - box[1] < 4:
+        raise UsageError(f"outside the photo ({photo.width}x{photo.height} pixels)",
+                         param="subject", value=",".join(f"{v:g}" for v in value))
+    return box
+
+
+def check_subject(photo: Photo, subject="auto"):
+    """A ``subject`` option checked against the loaded photo, before any work: a rectangle
+    off the photo is refused, and a mask file is read (a bad one refused) into its array.
+
+    Returns
+    -------
+    The option to pass on: ``subject``, or the mask file's array at the working size.
+    """
+    from .subject.mask import load_mask
+    mode, value = subject_spec(subject)
+    if mode == "rect":
+        _subject_box(photo, value)
+    if mode == "mask" and isinstance(value, str):
+        return load_mask(value, photo.image.shape[:2])
+    return subject
 
 
 def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int | None = None,
@@ -268,8 +296,9 @@ def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int 
          keep_filtered: bool = False):
     """A whole connect-the-dots puzzle from a photo: what ``dotpuzzle make`` does.
 
-    Every option is checked (:func:`check_make_options`) before the photo is read; then
-    :func:`trace`, :func:`photo_subject` and :func:`make_puzzle` do the work.
+    Every option is checked (:func:`check_make_options`) before the photo is read, and the
+    subject against the photo once it is loaded (:func:`check_subject`); then :func:`trace`,
+    :func:`photo_subject` and :func:`make_puzzle` do the work.
 
     Parameters
     ----------
@@ -318,8 +347,13 @@ def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int 
                              orientation=orientation, start=start, end=end, seed=seed,
                              subject=subject, jumps=jumps)
     start, end = _floats(start), _floats(end)
-    drawing = _with_subject(trace(photo, params, start, end, work_size, keep_filtered),
-                            subject)
+    t = Timings()
+    if not isinstance(photo, Photo):
+        with t("load"):
+            photo = load_photo(photo, work_size)
+    subject = check_subject(photo, subject)       # refused now, not after the trace
+    drawing = trace(photo, params, start, end, work_size, keep_filtered)
+    drawing = _with_subject(replace(drawing, timings={**t, **drawing.timings}), subject)
     puzzle = make_puzzle(drawing, level, dots, difficulty, tpl, title, page, seed,
                          orientation=orientation, subject=drawing.subject, jumps=jumps)
     if puzzle.subject.get("fallback") and not drawing.subject.fallback:

@@ -1,4 +1,5 @@
 """Batches and books: a manifest with a corrupt photo among good ones, the book, reruns."""
+import contextlib
 import json
 import shutil
 
@@ -88,27 +89,72 @@ def _ctrl_c_heard():
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def test_ctrl_c_leaves_no_partial_file(folder, tmp_path):
+#: The batch command, its workers' jobs on photos named slow*.jpg made to run for minutes as
+#: the engine's kernels do: inside ctypes callbacks, which swallow a KeyboardInterrupt. Each
+#: slow job says it has started in a file of the folder DOTPUZZLE_TEST_STARTED.
+_SLOW_BATCH = """
+import ctypes, os, sys, time
+from pathlib import Path
+import dotpuzzle.batch.pool as pool
+real = pool.make_files
+step = ctypes.CFUNCTYPE(None)(lambda: time.sleep(0.05))
+
+def make_files(job, *args, **kw):
+    if not Path(job.photo).name.startswith("slow"):
+        return real(job, *args, **kw)
+    (Path(os.environ["DOTPUZZLE_TEST_STARTED"]) / str(os.getpid())).touch()
+    for _ in range(6000):                  # five minutes of kernels, unless stopped
+        step()
+    return real(job, *args, **kw)
+
+pool.make_files = make_files
+from dotpuzzle.cli.main import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_ctrl_c_stops_the_batch_at_once_and_leaves_no_partial_file(folder, tmp_path):
+    """Ctrl-C while every worker is deep in a job that swallows KeyboardInterrupt: the batch
+    ends within seconds (it waited for the jobs: minutes), the workers are gone, the puzzles
+    written before are whole, and the slow ones are not made. Nothing here depends on the machine's speed: the
+    wait for the jobs to start is as long as it takes."""
     import os
     import signal
     import subprocess
     import sys
     import time
-    out = tmp_path / "out"
-    photos = [str(folder / "cat.jpg"), str(folder / "astronaut.jpg")] * 3
-    p = subprocess.Popen([sys.executable, "-m", "dotpuzzle.cli.main", "batch", *photos, "-o", str(out),
-                          "--jobs", "2", "--work-size", "512"],
+    out, started = tmp_path / "out", tmp_path / "started"
+    started.mkdir()
+    for i in (1, 2, 3):
+        shutil.copy(folder / "cat.jpg", tmp_path / f"slow{i}.jpg")
+    photos = [folder / "cat.jpg", folder / "astronaut.jpg",
+              *(tmp_path / f"slow{i}.jpg" for i in (1, 2, 3))]
+    p = subprocess.Popen([sys.executable, "-c", _SLOW_BATCH, "batch", *map(str, photos), "-o",
+                          str(out), "--jobs", "2", "--work-size", "256"],
+                         env=dict(os.environ, DOTPUZZLE_TEST_STARTED=str(started)),
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
                          preexec_fn=_ctrl_c_heard)
-    deadline = time.time() + 60
-    while time.time() < deadline and not (out.exists() and any(out.glob("*.pdf"))):
-        time.sleep(0.05)
-    os.killpg(p.pid, signal.SIGINT)                  # as Ctrl-C does: the whole group
-    p.communicate(timeout=60)
-    assert p.returncode != 0
-    leftovers = [f.name for f in out.iterdir() if f.name.endswith(".part")]
-    assert leftovers == []
-    for pdf in out.glob("*.pdf"):                    # whatever was written is complete
+    try:
+        while len(list(started.iterdir())) < 2:          # both workers in a slow job
+            assert p.poll() is None, p.communicate()
+            time.sleep(0.05)
+        time.sleep(0.3)
+        t0 = time.monotonic()
+        os.killpg(p.pid, signal.SIGINT)                  # as Ctrl-C does: the whole group
+        _, err = p.communicate(timeout=60)
+        seconds = time.monotonic() - t0
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(p.pid, signal.SIGKILL)
+    assert p.returncode == 130, err
+    assert seconds < 15, seconds                         # the jobs had minutes to go
+    for pid in (int(f.name) for f in started.iterdir()):
+        with pytest.raises(ProcessLookupError):          # the workers are gone
+            os.kill(pid, 0)
+    assert b"Traceback" not in err and b"ignored" not in err and b"interrupted" in err, err
+    assert [f.name for f in out.iterdir() if f.name.endswith(".part")] == []
+    assert {f.name for f in out.glob("*.pdf")} <= {"astronaut.pdf", "cat.pdf"}
+    for pdf in out.glob("*.pdf"):                        # whatever was written is complete
         assert pdf.read_bytes().rstrip().endswith(b"%%EOF")
 
 
@@ -203,3 +249,17 @@ def test_manifest_subject_and_jumps_columns(folder, tmp_path):
     with pytest.raises(UsageError) as e:
         read_manifest(bad, Job(photo=""))
     assert "row 2, subject" in str(e.value) and "row 2, jumps" in str(e.value)
+
+
+def test_a_manifest_of_many_bad_rows_is_said_in_a_short_line(folder, tmp_path, capsys):
+    bad = tmp_path / "empty-rows.csv"
+    cols = ",".join(f"c{i}" for i in range(500))
+    bad.write_text(f"photo,difficulty,{cols}\ncat.jpg,{'x' * 5000}\n" + ",\n" * 10_000)
+    rc = main(["batch", "--manifest", str(bad), "-o", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and len(err) < 1000, len(err)
+    assert "'c0', 'c1', 'c2', 'c3', 'c4' and 495 more" in err
+    assert f"row 2, difficulty: '{'x' * 37}...' must be easy" in err
+    assert "row 3, photo: empty; row 4, photo: empty; row 5, photo: empty; and 9997 more\n" \
+        in err
+    assert not (tmp_path / "o").exists()

@@ -307,3 +307,56 @@ def test_paper_on_every_command_and_batch_jobs_carry_it():
                                        "--set", "tau=0.5"]))
     p = params_from(job.sets, job.levels)
     assert p == dataclasses.replace(paper_params(), tau=0.5)
+
+
+# -- outputs together, refusals before the work ----------------------------------------------
+
+@pytest.fixture
+def no_work(monkeypatch):
+    """Any tracing is a failure: the refusal must come before the work."""
+    import dotpuzzle.api as api
+
+    def trace(*a, **k):
+        raise AssertionError("traced before refusing")
+    monkeypatch.setattr(api, "trace", trace)
+
+
+@pytest.mark.parametrize("argv,said", [
+    (["-o", "/sys/o.pdf"], "-o /sys/o.pdf: cannot write a file in /sys"),
+    (["-o", "OUT/o.pdf", "--json", "/proc/x.json"], "--json /proc/x.json: cannot write a file in /proc"),
+    (["-o", "OUT/o.pdf", "--svg", "OUT/o.pdf"], "--svg OUT/o.pdf: the file must end in .svg"),
+    (["-o", "OUT/o.pdf", "--json", "OUT/o.pdf"], "--json OUT/o.pdf: is the same file as output"),
+    (["-o", "OUT/o.pdf", "--subject", "5000,5000,6000,6000"],
+     "--subject 5000,5000,6000,6000: outside the photo (451x300 pixels)"),
+    (["-o", "OUT/o.pdf", "--subject=-90,0,-1,50"], "--subject -90,0,-1,50: outside the photo"),
+    (["-o", "OUT/o.pdf", "--debug-dir", "/proc/dbg"], "--debug-dir /proc/dbg: cannot write in /proc"),
+])
+def test_outputs_and_subject_refused_before_the_work(argv, said, small, tmp_path, capsys,
+                                                      no_work):
+    # /sys and /proc take no new file from anyone, root included (whom os.access lets by)
+    argv = [str(a).replace("OUT", str(tmp_path)) for a in argv]
+    rc, err = run(["make", small, *argv], capsys)
+    assert rc == 2, err
+    assert err.startswith(f"dotpuzzle: {said.replace('OUT', str(tmp_path))}"), err
+    assert err.count("\n") == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_outputs_land_together_or_not_at_all(small, tmp_path, capsys, monkeypatch):
+    """A --json that fails while it is written leaves no PDF, SVG or temporary behind."""
+    import dotpuzzle.api as api
+    out, svg, js = tmp_path / "o.pdf", tmp_path / "o.svg", tmp_path / "o.json"
+    argv = ["make", small, "-o", out, "--svg", svg, "--json", js, "--work-size", 256,
+            "--dots", 20]
+
+    def broken(obj, path):
+        raise OSError(28, "No space left on device")
+    with monkeypatch.context() as m:
+        m.setattr(api, "save_json", broken)
+        rc, err = run(argv, capsys)
+    assert rc == 1 and "No space left" in err
+    assert list(tmp_path.iterdir()) == []
+    rc, err = run(argv, capsys)                  # and all three when nothing fails
+    assert rc == 0, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o.json", "o.pdf", "o.svg"]
+    assert json.loads(js.read_text())["version"] == 1

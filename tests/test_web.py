@@ -576,13 +576,19 @@ def _request_head(port, path, length, boundary, extra=""):
             f"Content-Type: multipart/form-data; boundary={boundary}\r\n{extra}\r\n").encode()
 
 
-def _answer(sock):
-    """Status and JSON body of a raw socket's HTTP answer (read to the end)."""
+def _answer(sock, seconds=60):
+    """Status and JSON body of a raw socket's HTTP answer (its Content-Length read)."""
+    sock.settimeout(seconds)
     data = b""
-    while chunk := sock.recv(65536):
+    while b"\r\n\r\n" not in data:
+        chunk = sock.recv(65536)
+        assert chunk, f"the connection closed without an answer: {data!r}"
         data += chunk
     head, _, body = data.partition(b"\r\n\r\n")
-    return int(head.split()[1]), json.loads(body) if body.strip() else None
+    length = int(re.search(rb"(?i)content-length: *(\d+)", head).group(1))
+    while len(body) < length:
+        body += sock.recv(65536)
+    return int(head.split()[1]), json.loads(body)
 
 
 @pytest.fixture

@@ -12,6 +12,11 @@ from pathlib import Path
 from ..errors import DotpuzzleError, UsageError
 from .jobs import Job
 
+#: Problems a refused manifest names (its first ones); the rest are counted.
+MAX_SAID = 5
+#: Characters of a bad cell shown in its problem.
+MAX_CELL_SAID = 40
+
 MANIFEST_COLUMNS = {"photo", "title", "level", "difficulty", "dots", "template", "page",
                     "orientation", "start", "end", "seed", "subject", "jumps"}
 
@@ -59,11 +64,24 @@ def _header_problems(columns):
     problems = []
     unknown = [c for c in columns if (c or "").strip().lower() not in MANIFEST_COLUMNS]
     if unknown:
-        problems.append(f"unknown column(s) {', '.join(map(repr, unknown))} "
+        names = ", ".join(repr(_short(c or "")) for c in unknown[:MAX_SAID])
+        names += f" and {len(unknown) - MAX_SAID} more" if len(unknown) > MAX_SAID else ""
+        problems.append(f"unknown column(s) {names} "
                         f"(known: {', '.join(sorted(MANIFEST_COLUMNS))})")
     if "photo" not in {(c or "").strip().lower() for c in columns}:
         problems.append("no 'photo' column")
     return problems
+
+
+def _short(text):
+    """A cell as a problem shows it: at most :data:`MAX_CELL_SAID` characters."""
+    return text if len(text) <= MAX_CELL_SAID else text[:MAX_CELL_SAID - 3] + "..."
+
+
+def _said(problems):
+    """The first :data:`MAX_SAID` problems, and how many more: one line of bounded length."""
+    more = len(problems) - MAX_SAID
+    return "; ".join(problems[:MAX_SAID]) + (f"; and {more} more" if more > 0 else "")
 
 
 def _cell(col, text, parse, check, must, base):
@@ -72,9 +90,9 @@ def _cell(col, text, parse, check, must, base):
     try:
         value = parse(text)
     except ValueError:
-        raise ValueError(f"'{text}' {must}") from None
+        raise ValueError(f"'{_short(text)}' {must}") from None
     if not check(value):
-        raise ValueError(f"'{text}' {must}")
+        raise ValueError(f"'{_short(text)}' {must}")
     if col == "subject":
         from ..api import subject_spec
         if (base / value).is_file():            # a mask beside the manifest
@@ -82,14 +100,14 @@ def _cell(col, text, parse, check, must, base):
         try:
             subject_spec(value)
         except DotpuzzleError as e:
-            raise ValueError(f"'{text}': {e.message}") from None
+            raise ValueError(f"'{_short(text)}': {e.message}") from None
     if col == "template":
         tpath = base / value
         value = str(tpath) if tpath.suffix.lower() == ".toml" else value
         try:
             load_template(value)
         except DotpuzzleError as e:
-            raise ValueError(f"'{value}': {e.message}" if e.param else str(e)) from None
+            raise ValueError(f"'{_short(value)}': {e.message}" if e.param else str(e)) from None
     return value
 
 
@@ -138,7 +156,8 @@ def read_manifest(path, defaults: Job):
     Raises
     ------
     UsageError
-        ``param="manifest"``: every problem found, each with its row and column.
+        ``param="manifest"``: the first problems found (:data:`MAX_SAID`), each with its row
+        and column, and the count of the rest.
     """
     rows, columns = _read_rows(path)
     problems = _header_problems(columns)
@@ -146,5 +165,5 @@ def read_manifest(path, defaults: Job):
     jobs = [_row_job(raw, n, path, defaults, cells, problems)
             for n, raw in enumerate(rows, start=2)]          # row 1 is the header
     if problems:
-        raise UsageError("; ".join(problems), param="manifest", value=path)
+        raise UsageError(_said(problems), param="manifest", value=path)
     return jobs

@@ -87,9 +87,10 @@ def _puzzle_files(job: Job, data: bytes, key, template, mask=None):
     from ..puzzle.page import pdf_bytes
 
     params = api.params_from(job.sets, job.levels)
-    drawing = api.trace(_load(job, data), params, job.start, job.end, job.work_size)
+    photo = _load(job, data)
+    subject = _subject(job, photo, mask)        # a bad box or mask: refused before the trace
+    drawing = api.trace(photo, params, job.start, job.end, job.work_size)
     plans, span = _plans(job, drawing, template)
-    subject = _subject(job, drawing.photo, mask)
     files = []
     for name, level, difficulty, title in plans:
         puzzle = api.make_puzzle(drawing, level, job.dots, difficulty, template, title,
@@ -328,7 +329,34 @@ def run_jobs(jobs, outdir, jobs_n=None, force=False, progress=None):
             outcomes.append(make_one(job, outdir, force))
             done(outcomes[-1])
     else:
-        with ProcessPoolExecutor(max_workers=min(n, len(jobs)),
-                                 mp_context=_pool_context()) as pool:
-            outcomes = run_on(pool, jobs, outdir, force, done, window=2 * n)
+        outcomes = _on_processes(jobs, outdir, min(n, len(jobs)), force, done)
     return [o for outs in outcomes for o in outs]
+
+
+def _deaf():
+    """A worker's start: Ctrl-C is its caller's to act on. The engine's compiled kernels run
+    inside ctypes callbacks, which swallow a KeyboardInterrupt: the job went on for
+    minutes while its caller waited for it."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _on_processes(jobs, outdir, n, force, done):
+    """:func:`run_on` on ``n`` worker processes; on Ctrl-C (any exception) the workers are
+    stopped at once, not waited for: every file written so far is whole (they are written
+    here, atomically), and nothing more is made."""
+    import multiprocessing
+    before = set(multiprocessing.active_children())
+    pool = ProcessPoolExecutor(max_workers=n, mp_context=_pool_context(), initializer=_deaf)
+    try:
+        outcomes = run_on(pool, jobs, outdir, force, done, window=2 * n)
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        workers = set(multiprocessing.active_children()) - before
+        for p in workers:
+            p.terminate()
+        for p in workers:
+            p.join(5)
+        raise
+    pool.shutdown()
+    return outcomes

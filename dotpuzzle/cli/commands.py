@@ -1,6 +1,10 @@
 """``dotpuzzle edges``, ``draw`` and ``make``: check the output paths, call the library, write.
 
 Each takes the parsed arguments; the heavy modules load inside, after the arguments parsed.
+A command's outputs (``-o``, ``--json``, ``--svg``, ``--png``) land together or not at all
+(:func:`~dotpuzzle.output.together`), each one's temporary made before any work. The
+``--debug-dir`` pictures are diagnostics, not outputs: the folder is checked before the work,
+and they are written (each atomically) once the outputs have landed.
 """
 from __future__ import annotations
 
@@ -10,17 +14,21 @@ import time
 from pathlib import Path
 
 from ..errors import UsageError
-from ..output import check_folder_path, check_output_path
+from ..output import check_folder_path, check_output_path, together
 
 
 def _check_outputs(args, photo, outputs):
-    """Check ``-o`` and the other files a command writes (``(param, suffixes)`` each)."""
+    """Check ``-o`` and the other files a command writes (``(param, suffixes)`` each), and
+    the debug folder; the ``(param, path)`` of each file given, for :func:`together`."""
+    given = []
     for param, exts in outputs:
         path = getattr(args, param)
         if path is not None:
             check_output_path(path, param, [photo], exts)
+            given.append((param, path))
     if args.debug_dir is not None:
         check_folder_path(args.debug_dir, "debug_dir")
+    return given
 
 
 def _params(args):
@@ -33,18 +41,19 @@ def cmd_edges(args):
     from ..drawing.render import edges_png
     from ..output import write_bytes
 
-    _check_outputs(args, args.photo, (("output", (".png",)), ("json", None)))
-    params = _params(args)
-    photo, edges, t = api.edges(args.photo, params=params, work_size=args.work_size,
-                                keep_filtered=bool(args.debug_dir))
-    segs = [photo.to_source(s) for s in edges.segments]
-    with t("render"):
-        write_bytes(args.output, edges_png(segs, edges.levels, params.levels, photo.width,
-                                           photo.height))
+    outputs = _check_outputs(args, args.photo, (("output", (".png",)), ("json", None)))
+    with together(outputs):
+        params = _params(args)
+        photo, edges, t = api.edges(args.photo, params=params, work_size=args.work_size,
+                                    keep_filtered=bool(args.debug_dir))
+        segs = [photo.to_source(s) for s in edges.segments]
+        with t("render"):
+            write_bytes(args.output, edges_png(segs, edges.levels, params.levels, photo.width,
+                                               photo.height))
+        if args.json:
+            api.save_json(api.edges_json(photo, edges, t), args.json)
     if args.debug_dir:
         debug.edges_pictures(args.debug_dir, photo, edges, t)
-    if args.json:
-        api.save_json(api.edges_json(photo, edges, t), args.json)
     return 0
 
 
@@ -63,27 +72,30 @@ def cmd_draw(args):
     from .. import api, debug
     from ..drawing.render import save_line
 
-    _check_outputs(args, args.photo, (("output", (".svg", ".pdf", ".png")), ("json", None)))
-    params = _params(args)
-    level = _draw_level(args.level, params.levels)
-    drawing, lines = api.draw(args.photo, params=params, work_size=args.work_size, level=level,
-                              start=args.start, end=args.end, seed=args.seed,
-                              keep_filtered=bool(args.debug_dir))
-    ph = drawing.photo
-    panels = [drawing.to_source(ln.beziers.reshape(-1, 2)).reshape(-1, 4, 2) for ln in lines]
-    t0 = time.perf_counter()
-    save_line(args.output, panels, ph.width, ph.height, args.stroke_width,
-              title=Path(args.photo).stem, png_size=args.png_size)
-    timings = dict(drawing.timings)
-    timings["render"] = time.perf_counter() - t0
+    outputs = _check_outputs(args, args.photo, (("output", (".svg", ".pdf", ".png")),
+                                                ("json", None)))
+    with together(outputs):
+        params = _params(args)
+        level = _draw_level(args.level, params.levels)
+        drawing, lines = api.draw(args.photo, params=params, work_size=args.work_size,
+                                  level=level, start=args.start, end=args.end, seed=args.seed,
+                                  keep_filtered=bool(args.debug_dir))
+        ph = drawing.photo
+        panels = [drawing.to_source(ln.beziers.reshape(-1, 2)).reshape(-1, 4, 2)
+                  for ln in lines]
+        t0 = time.perf_counter()
+        save_line(args.output, panels, ph.width, ph.height, args.stroke_width,
+                  title=Path(args.photo).stem, png_size=args.png_size)
+        timings = dict(drawing.timings)
+        timings["render"] = time.perf_counter() - t0
+        if args.json:
+            out = api.result_json(drawing, lines[-1], timings=timings)
+            if level == "all":
+                out["levels_drawn"] = [ln.level for ln in lines]
+            api.save_json(out, args.json)
     if args.debug_dir:
         debug.edges_pictures(args.debug_dir, ph, drawing.edges, timings)
         debug.graph_pictures(args.debug_dir, drawing, lines[-1])
-    if args.json:
-        out = api.result_json(drawing, lines[-1], timings=timings)
-        if level == "all":
-            out["levels_drawn"] = [ln.level for ln in lines]
-        api.save_json(out, args.json)
     return 0
 
 
@@ -115,31 +127,33 @@ def cmd_make(args):
 
     out = _make_output(args)
     check_output_path(out, "output", [args.photo], (".pdf",))
-    _check_outputs(args, args.photo, (("svg", (".svg",)), ("png", (".png",)), ("json", None)))
-    drawing, puzzle = api.make(
-        args.photo, params=_params(args), work_size=args.work_size, level=args.level,
-        dots=args.dots, difficulty=args.difficulty, template=args.template, title=args.title,
-        page=args.page, orientation=args.orientation, start=args.start, end=args.end,
-        seed=args.seed, subject=args.subject, jumps=args.jumps,
-        keep_filtered=bool(args.debug_dir))
-    if puzzle.subject.get("fallback"):
-        why = puzzle.subject["reason"]
-        why = why if why.startswith("no clear subject") else f"no clear subject ({why})"
-        print(f"dotpuzzle: {args.photo}: {why}, so the whole photo is drawn; "
-              "--subject X0,Y0,X1,Y1 says where it is", file=sys.stderr)
-    t0 = time.perf_counter()
-    save_pdf(puzzle, out)
-    drawing.timings["pdf"] = time.perf_counter() - t0
-    if args.svg:
-        save_svg(puzzle, args.svg)
-    if args.png:
-        save_png(puzzle, args.png)
+    outputs = _check_outputs(args, args.photo, (("svg", (".svg",)), ("png", (".png",)),
+                                                ("json", None)))
+    with together([("output", out), *outputs]):
+        drawing, puzzle = api.make(
+            args.photo, params=_params(args), work_size=args.work_size, level=args.level,
+            dots=args.dots, difficulty=args.difficulty, template=args.template,
+            title=args.title, page=args.page, orientation=args.orientation, start=args.start,
+            end=args.end, seed=args.seed, subject=args.subject, jumps=args.jumps,
+            keep_filtered=bool(args.debug_dir))
+        if puzzle.subject.get("fallback"):
+            why = puzzle.subject["reason"]
+            why = why if why.startswith("no clear subject") else f"no clear subject ({why})"
+            print(f"dotpuzzle: {args.photo}: {why}, so the whole photo is drawn; "
+                  "--subject X0,Y0,X1,Y1 says where it is", file=sys.stderr)
+        t0 = time.perf_counter()
+        save_pdf(puzzle, out)
+        drawing.timings["pdf"] = time.perf_counter() - t0
+        if args.svg:
+            save_svg(puzzle, args.svg)
+        if args.png:
+            save_png(puzzle, args.png)
+        if args.json:
+            api.save_json(api.result_json(drawing, puzzle=puzzle), args.json)
     if args.debug_dir:
         debug.edges_pictures(args.debug_dir, drawing.photo, drawing.edges, drawing.timings)
         debug.graph_pictures(args.debug_dir, drawing, drawing.line(puzzle.level, args.seed))
         debug.subject_picture(args.debug_dir, drawing.photo, drawing.subject)
-    if args.json:
-        api.save_json(api.result_json(drawing, puzzle=puzzle), args.json)
     return 0
 
 
