@@ -672,10 +672,13 @@ def test_slow_uploads_hold_no_worker_and_are_cut_at_the_time_limit(live, photos)
     assert list(Path(app.state.tmp_root).iterdir()) == []
 
 
-def test_a_client_that_leaves_mid_upload_is_one_log_line(live, photos, caplog):
+def test_a_client_that_leaves_mid_upload_is_one_log_line(live, photos, caplog, monkeypatch):
     import socket
     import time
     app, port = live
+    weblog = logging.getLogger("dotpuzzle.web")     # as create_app leaves it (serve's own
+    monkeypatch.setattr(weblog, "handlers", [])       # handler, from a test before, aside)
+    monkeypatch.setattr(weblog, "propagate", True)
     body, boundary = _multipart((photos / "chelsea.jpg").read_bytes())
     with caplog.at_level(logging.INFO, logger="dotpuzzle.web"):
         with socket.create_connection(("127.0.0.1", port)) as s:

@@ -92,6 +92,9 @@ def entry():
         sys.stderr.flush()
     except BrokenPipeError:
         code = code or 1
+    mp = sys.modules.get("multiprocessing.util")
+    if mp is not None:      # but multiprocessing's own tidying: a fork server's socket folder
+        mp._run_finalizers()    # (pymp-* in TMPDIR, serve's workers) is removed only there
     os._exit(code)
 
 

@@ -80,19 +80,6 @@ def serve(host: str = "127.0.0.1", port: int = 8000, workers: int | None = None,
     shown = f"[{host}]" if ":" in host else host
     print(f"dotpuzzle: the page is on http://{shown}:{port}/ (Ctrl+C stops it)", file=sys.stderr,
           flush=True)
-    try:
-        uvicorn.run(app, host=host.strip("[]"), port=port, access_log=False,
-                    log_level="warning", timeout_graceful_shutdown=5)
-    finally:
-        _leave_nothing()
+    uvicorn.run(app, host=host.strip("[]"), port=port, access_log=False, log_level="warning",
+                timeout_graceful_shutdown=5)
     return 0
-
-
-def _leave_nothing():
-    """Stop the pool's fork server and remove its socket's folder (``pymp-*`` in TMPDIR).
-
-    multiprocessing leaves that to the interpreter's exit, which the command skips
-    (:func:`dotpuzzle.cli.main.entry` ends with ``os._exit``): its exit handler runs here.
-    """
-    from multiprocessing import util
-    util._exit_function()
