@@ -697,6 +697,20 @@ def test_a_client_that_leaves_mid_upload_is_one_log_line(live, photos, caplog, m
     assert list(Path(app.state.tmp_root).iterdir()) == []
 
 
+def test_bodies_read_at_once_are_bounded(client, photos):
+    from dotpuzzle.web.answers import MAX_READING
+    st = client.app.state
+    st.reading += MAX_READING
+    try:
+        r = post(client, "/api/puzzle", photos / "chelsea.jpg")
+        assert_error(r, 503, None, "too many uploads")
+        assert r.headers["retry-after"] == "5"
+        assert_error(client.post("/api/book", files={"photo": ("a.jpg", b"x")}), 503)
+    finally:
+        st.reading -= MAX_READING
+    assert st.reading == 0 and client.app.state.pool._admitted == 0
+
+
 def test_requests_from_another_site_are_refused(client, photos):
     evil = {"origin": "http://evil.example"}
     r = post(client, "/api/puzzle", photos / "chelsea.jpg", {"dots": "20"}, headers=evil)
