@@ -35,8 +35,8 @@ from .timing import Timings
 
 __all__ = ["Drawing", "JUMPS", "LINE_PER_DOT", "ORIENTATIONS", "PAGES",
            "check_level", "check_make_options", "check_subject", "default_title", "draw", "edges",
-           "edges_json", "make", "make_puzzle", "params_from", "photo_subject", "puzzle_edges", "result_json",
-           "save_json", "subject_drawing", "subject_json", "subject_spec", "trace"]
+           "edges_json", "make", "make_puzzle", "params_from", "photo_subject", "puzzle_edges",
+           "result_json", "save_json", "subject_drawing", "subject_json", "subject_spec", "trace"]
 
 
 def trace(photo, params: Params = Params(), start=None, end=None, work_size: int = 1024,

@@ -1,11 +1,12 @@
 """``POST /api/book``: several photos into one book, as ``dotpuzzle batch --book`` makes it.
 
 The photos are made one after another on the pool (the request holds one place in it, as any
-other, once its photos are in); a photo that cannot be made is left out and named in the answer, as batch does. With
-``Accept: application/x-ndjson`` the answer is a stream of JSON lines, one per photo made
-(``{"done": i, "total": n, "name": ..., "ok": ...}``), then ``{"done": n, "total": n,
-"pdf": BASE64, "skipped": [...]}``, or ``{"error": ...}`` if the book cannot be made; else
-the book's PDF itself, the photos left out in the header ``X-Dotpuzzle-Skipped`` (JSON).
+other, once its photos are in); a photo that cannot be made is left out and named in the
+answer, as batch does. With ``Accept: application/x-ndjson`` the answer is a stream of JSON
+lines, one per photo made (``{"done": i, "total": n, "name": ..., "ok": ...}``), then
+``{"done": n, "total": n, "pdf": BASE64, "skipped": [...]}``, or ``{"error": ...}`` if the
+book cannot be made; else the book's PDF itself, the photos left out in the header
+``X-Dotpuzzle-Skipped`` (JSON).
 """
 from __future__ import annotations
 
