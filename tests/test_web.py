@@ -620,6 +620,7 @@ def test_slow_uploads_hold_no_worker_and_are_cut_at_the_time_limit(live, photos)
     """Three clients trickling a valid upload a byte at a time (more than workers + queue)
     leave the pool free: a normal request is served meanwhile; each slow body is refused
     (408, JSON) at its time limit."""
+    import contextlib
     import socket
     import threading
     import time
@@ -660,6 +661,9 @@ def test_slow_uploads_hold_no_worker_and_are_cut_at_the_time_limit(live, photos)
         assert r.status_code == 200, r.text
         assert r.json() == {"job": "puzzle", "slept": 0} and ran == ["puzzle"]
         answers = [_answer(s) for s in slow]
+        for s in slow:                          # and the connection closed: not read on
+            with contextlib.suppress(ConnectionResetError):
+                assert s.recv(65536) == b""
     finally:
         stop.set()
         th.join(5)

@@ -52,8 +52,9 @@ def refused(e: Exception) -> Refused:
     if isinstance(e, Busy):
         return Refused(503, f"The server is busy making other puzzles; try again in "
                             f"{e.retry_after} s.", None, {"retry-after": str(e.retry_after)})
-    if isinstance(e, UploadError):
-        return Refused(e.status, e.message, e.field)
+    if isinstance(e, UploadError):          # 408, 413: the rest of the body is not read,
+        close = {"connection": "close"} if e.status in (408, 413) else None   # nor waited for
+        return Refused(e.status, e.message, e.field, close)
     if isinstance(e, DotpuzzleError):
         field = e.param or ("photo" if isinstance(e, InputError) else None)
         return Refused(400, opt.say(e), field)
