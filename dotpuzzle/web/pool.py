@@ -2,8 +2,9 @@
 
 Each worker is a process of its own that reads one job at a time from a pipe and answers with
 its result. The pool admits at most ``workers + queue`` requests at once: one more is refused
-at the door (:class:`Busy`, answered 503 with Retry-After) before its upload is read, so the
-server never holds an unbounded backlog. A job that runs longer than ``timeout`` seconds is
+(:class:`Busy`, answered 503 with Retry-After), so the server never holds an unbounded
+backlog. A request asks for its place once its upload is in (read with a time limit), so a
+slow client holds none while it sends. A job that runs longer than ``timeout`` seconds is
 stopped by killing its worker, which is then replaced by a fresh one (:class:`Timeout`); a
 worker that dies on its own (memory, a signal) is replaced too (:class:`WorkerLost`).
 
