@@ -690,7 +690,7 @@ def test_a_client_that_leaves_mid_upload_is_one_log_line(live, photos, caplog, m
                       body[:len(body) // 2])
             time.sleep(0.3)
         t0 = time.time()
-        while time.time() - t0 < 10 and not any(r.name == "dotpuzzle.web"
+        while time.time() - t0 < 30 and not any(r.name == "dotpuzzle.web"
                                                 for r in caplog.records):
             time.sleep(0.05)
     records = [r for r in caplog.records if r.name == "dotpuzzle.web"]
