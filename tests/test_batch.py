@@ -263,3 +263,11 @@ def test_a_manifest_of_many_bad_rows_is_said_in_a_short_line(folder, tmp_path, c
     assert "row 3, photo: empty; row 4, photo: empty; row 5, photo: empty; and 9997 more\n" \
         in err
     assert not (tmp_path / "o").exists()
+
+
+def test_an_outdir_where_nothing_can_be_written_is_refused_before_the_work(folder, capsys):
+    # /sys takes no new file from anyone, root included (whom os.access lets by)
+    rc = main(["batch", str(folder / "cat.jpg"), "-o", "/sys/puzzles"])
+    err = capsys.readouterr().err
+    assert rc == 2 and err == "dotpuzzle: -o /sys/puzzles: cannot write in /sys (Permission " \
+                              "denied)\n", err
