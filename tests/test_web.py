@@ -777,3 +777,14 @@ def test_serve_stopped_by_ctrl_c_leaves_nothing_in_tmpdir(tmp_path):
     assert p.returncode == 0, err
     assert b"Traceback" not in err
     assert list(tmp.iterdir()) == []
+
+
+def test_serve_binds_loopback_unless_told(monkeypatch):
+    import inspect
+    import dotpuzzle.web as web
+    from dotpuzzle.web import server
+    calls = []
+    monkeypatch.setattr(web, "serve", lambda *a, **k: calls.append(a) or 0)
+    assert cli(["serve"]) == 0
+    assert calls[0][:2] == ("127.0.0.1", 8000)
+    assert inspect.signature(server.serve).parameters["host"].default == "127.0.0.1"
