@@ -28,17 +28,17 @@ from .options import (JUMPS, ORIENTATIONS, PAGES, _check_pair, _check_point, _ch
                       check_make_options, params_from, subject_spec)
 from .params import Params
 from .puzzle.compose import (LINE_PER_DOT, _carrying, _fits, _line_stats, _outgrown,
-                             _puzzle_line, _whole_photo, subject_drawing)
+                             _puzzle_line, _whole_photo, printed_subject, subject_drawing)
 from .results import edges_json, result_json, save_json, subject_json
 from .subject.zoo import resolve_model, shipped_model
 from .walk.path import find_path
 from .timing import Timings
 
 __all__ = ["Drawing", "JUMPS", "LINE_PER_DOT", "ORIENTATIONS", "PAGES",
-           "check_level", "check_make_options", "default_title", "draw", "edges", "edges_json",
-           "make", "make_puzzle", "model_for", "params_from", "photo_subject", "puzzle_edges",
-           "result_json", "save_json", "subject_drawing", "subject_json", "subject_spec", "trace",
-           "warm_subject_model"]
+           "check_level", "check_make_options", "check_subject", "default_title", "draw", "edges",
+           "edges_json", "make", "make_puzzle", "model_for", "params_from", "photo_subject",
+           "puzzle_edges", "result_json", "save_json", "subject_drawing", "subject_json",
+           "subject_spec", "trace", "warm_subject_model"]
 
 
 def trace(photo, params: Params = Params(), start=None, end=None, work_size: int = 1024,
@@ -214,7 +214,8 @@ def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = N
                            frame=drawing.frame if span is not None else None,
                            orientation=orientation, placement=drawing.params.dot_placement,
                            jumps=jumps, source_size=(ph.width, ph.height),
-                           details=source.details, fewest=fewest)
+                           details=source.details, fewest=fewest,
+                           subject_box=printed_subject(subj, drawing) if span is None else None)
         return replace(pz, stats={**pz.stats, **_line_stats(source, line)},
                        subject=subject_json(subj, ph))
 
@@ -243,26 +244,57 @@ def default_title(path) -> str:
     return " ".join(w[:1].upper() + w[1:] for w in stem.split())
 
 
-def photo_subject(photo: Photo, subject="auto", model=None):
+def photo_subject(photo: Photo, subject="auto", model=None, method: str = "model"):
     """The subject of a photo (:func:`~dotpuzzle.subject.find.find_subject`) from a
-    ``subject`` option (see :func:`subject_spec`), at the working size, found by ``model``
-    (a :class:`~dotpuzzle.subject.zoo.SubjectModel`, see :func:`model_for`; None: the
-    shipped one)."""
+    ``subject`` option (see :func:`subject_spec`), at the working size.
+
+    ``model``: the :class:`~dotpuzzle.subject.zoo.SubjectModel` of ``auto`` and a rectangle
+    (None: the shipped one); ``method``: ``model`` or ``saliency`` (the classical stage),
+    as ``Params.subject_method``."""
     from .subject.find import find_subject
     from .subject.mask import load_mask
 
     mode, value = subject_spec(subject)
+    how = dict(method=method, model=model)
     if mode == "rect":
-        (x0, y0), (x1, y1) = photo.to_work(value[:2]), photo.to_work(value[2:])
-        h, w = photo.image.shape[:2]
-        box = (max(0.0, x0), max(0.0, y0), min(float(w), x1), min(float(h), y1))
-        if box[2] - box[0] < 4 or box[3] - box[1] < 4:
-            raise UsageError(f"outside the photo ({photo.width}x{photo.height} pixels)",
-                             param="subject", value=",".join(f"{v:g}" for v in value))
-        return find_subject(photo.image, "rect", rect=box, model=model)
+        return find_subject(photo.image, "rect", rect=_subject_box(photo, value), **how)
     if mode == "mask" and isinstance(value, str):
         value = load_mask(value, photo.image.shape[:2])
-    return find_subject(photo.image, mode, mask=value, model=model)
+    return find_subject(photo.image, mode, mask=value, **how)
+
+
+def _subject_box(photo: Photo, value):
+    """A subject rectangle (photo pixels) as the working pixels it covers of the photo.
+
+    Raises
+    ------
+    UsageError
+        It covers less than 4 working pixels either way (``param="subject"``).
+    """
+    (x0, y0), (x1, y1) = photo.to_work(value[:2]), photo.to_work(value[2:])
+    h, w = photo.image.shape[:2]
+    box = (max(0.0, x0), max(0.0, y0), min(float(w), x1), min(float(h), y1))
+    if box[2] - box[0] < 4 or box[3] - box[1] < 4:
+        raise UsageError(f"outside the photo ({photo.width}x{photo.height} pixels)",
+                         param="subject", value=",".join(f"{v:g}" for v in value))
+    return box
+
+
+def check_subject(photo: Photo, subject="auto"):
+    """A ``subject`` option checked against the loaded photo, before any work: a rectangle
+    off the photo is refused, and a mask file is read (a bad one refused) into its array.
+
+    Returns
+    -------
+    The option to pass on: ``subject``, or the mask file's array at the working size.
+    """
+    from .subject.mask import load_mask
+    mode, value = subject_spec(subject)
+    if mode == "rect":
+        _subject_box(photo, value)
+    if mode == "mask" and isinstance(value, str):
+        return load_mask(value, photo.image.shape[:2])
+    return subject
 
 
 def model_for(spec=None, subject="auto"):
@@ -284,14 +316,10 @@ def warm_subject_model(model=None):
     """Load ``model``'s inference session now (None: the shipped model's), so that the first
     photo of a batch or server worker does not wait for it: what the workers call as they
     start. The session is the subject stage's (``dotpuzzle.subject.model.session``, one per
-    model file and process); until that module is there, this hook does nothing."""
-    import importlib
-    try:
-        stage = importlib.import_module("dotpuzzle.subject.model")
-    except ImportError:
-        return None
-    load = getattr(stage, "session", None)
-    return None if load is None else load(str((model or shipped_model()).path))
+    model file and process); without onnxruntime this does nothing."""
+    from .subject import model as stage
+    if stage.available():
+        stage.session(str((model or shipped_model()).path))
 
 
 def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int | None = None,
@@ -301,8 +329,9 @@ def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int 
          subject_model=None, keep_filtered: bool = False):
     """A whole connect-the-dots puzzle from a photo: what ``dotpuzzle make`` does.
 
-    Every option is checked (:func:`check_make_options`) before the photo is read; then
-    :func:`trace`, :func:`photo_subject` and :func:`make_puzzle` do the work.
+    Every option is checked (:func:`check_make_options`) before the photo is read, and the
+    subject against the photo once it is loaded (:func:`check_subject`); then :func:`trace`,
+    :func:`photo_subject` and :func:`make_puzzle` do the work.
 
     Parameters
     ----------
@@ -357,8 +386,14 @@ def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int 
                              subject=subject, jumps=jumps, subject_model=subject_model)
     model = model_for(subject_model, subject)       # downloaded before any edge work
     start, end = _floats(start), _floats(end)
-    drawing = _with_subject(trace(photo, params, start, end, work_size, keep_filtered),
-                            subject, model)
+    t = Timings()
+    if not isinstance(photo, Photo):
+        with t("load"):
+            photo = load_photo(photo, work_size)
+    subject = check_subject(photo, subject)       # refused now, not after the trace
+    drawing = trace(photo, params, start, end, work_size, keep_filtered)
+    drawing = _with_subject(replace(drawing, timings={**t, **drawing.timings}), subject,
+                            model)
     puzzle = make_puzzle(drawing, level, dots, difficulty, tpl, title, page, seed,
                          orientation=orientation, subject=drawing.subject, jumps=jumps)
     if puzzle.subject.get("fallback") and not drawing.subject.fallback:
@@ -376,6 +411,7 @@ def _with_subject(drawing: Drawing, subject, model=None) -> Drawing:
     """The drawing with its photo's subject found (timed as ``subject``)."""
     t = Timings()
     with t("subject"):
-        found = photo_subject(drawing.photo, subject, model)
+        found = photo_subject(drawing.photo, subject, model,
+                              method=drawing.params.subject_method)
     drawing.timings.update(t)
     return replace(drawing, subject=found)

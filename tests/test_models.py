@@ -237,14 +237,17 @@ def test_make_with_a_downloaded_model_and_a_model_file(served, tmp_path, capsys)
     assert rc == 0, err
     assert out.read_bytes() == default and hits == ["/models/served.onnx"]
     assert "downloading the model served" in err
+    assert json.loads((tmp_path / "j").read_text())["subject"]["method"] == "model:served"
     rc, err = run(MAKE + ["-o", out, "--subject-model", "served"], capsys)
     assert rc == 0 and len(hits) == 1 and "downloading" not in err
     # the shipped file given as a file
     copy = tmp_path / "net.onnx"
     shutil.copy(zoo.shipped_model().path, copy)
-    rc, err = run(MAKE + ["-o", out, "--subject-model", copy], capsys)
+    rc, err = run(MAKE + ["-o", out, "--subject-model", copy, "--json", tmp_path / "j"], capsys)
     assert rc == 0, err
     assert out.read_bytes() == default
+    # known by its sha256
+    assert json.loads((tmp_path / "j").read_text())["subject"]["method"] == "model:u2netp-d3"
 
 
 def _refused(argv, capsys, tmp_path, *words):
@@ -402,15 +405,13 @@ def test_batch_refuses_a_bad_model_before_any_work(served, tmp_path, capsys, mon
 
 def test_workers_warm_the_sessions_of_their_models(monkeypatch, tmp_path):
     # batch's and serve's workers call the subject stage's session(path) once as they start
-    import sys
-    import types
     from dotpuzzle import api
     from dotpuzzle.batch import pool
+    from dotpuzzle.subject import model as stage
     from dotpuzzle.web import work
     loaded = []
-    stage = types.ModuleType("dotpuzzle.subject.model")
-    stage.session = loaded.append
-    monkeypatch.setitem(sys.modules, "dotpuzzle.subject.model", stage)
+    monkeypatch.setattr(stage, "session", loaded.append)
+    monkeypatch.setattr(pool, "_deaf", lambda: None)     # (this process keeps its Ctrl-C)
     mine = zoo.SubjectModel("mine", str(tmp_path / "mine.onnx"))
     pool.warm_worker((zoo.shipped_model(), mine))
     assert loaded == [zoo.shipped_model().path, mine.path]

@@ -71,16 +71,16 @@ def _load(job: Job, data: bytes):
         return replace(load_photo(f, job.work_size), path=job.photo)
 
 
-def _subject(job: Job, photo, mask, model=None):
-    """The job's subject; a mask file's ``mask`` bytes were read by the caller, and its
-    ``model`` resolved by the caller (None: the shipped one)."""
+def _subject(job: Job, photo, mask, model=None, method="model"):
+    """The job's subject; a mask file's ``mask`` bytes were read by the caller, its ``model``
+    resolved by the caller (None: the shipped one); ``method`` as ``Params.subject_method``."""
     from .. import api
     if model is not None and not os.path.isfile(model.path):
         model = job_model(job)          # a worker on another machine (Dask): its own cache
     if mask is None:
-        return api.photo_subject(photo, job.subject, model=model)
+        return api.photo_subject(photo, job.subject, model, method=method)
     with _as_file(mask, job.subject) as f:
-        return api.photo_subject(photo, f, model=model)
+        return api.photo_subject(photo, f)
 
 
 def _puzzle_files(job: Job, data: bytes, key, template, mask=None, model=None):
@@ -90,9 +90,11 @@ def _puzzle_files(job: Job, data: bytes, key, template, mask=None, model=None):
     from ..puzzle.page import pdf_bytes
 
     params = api.params_from(job.sets, job.levels)
-    drawing = api.trace(_load(job, data), params, job.start, job.end, job.work_size)
+    photo = _load(job, data)
+    # a bad box or mask: refused before the trace
+    subject = _subject(job, photo, mask, model, params.subject_method)
+    drawing = api.trace(photo, params, job.start, job.end, job.work_size)
     plans, span = _plans(job, drawing, template)
-    subject = _subject(job, drawing.photo, mask, model)
     files = []
     for name, level, difficulty, title in plans:
         puzzle = api.make_puzzle(drawing, level, job.dots, difficulty, template, title,
@@ -307,13 +309,6 @@ def _pool_context():
     return multiprocessing.get_context("forkserver" if started else None)
 
 
-def warm_worker(models=()):
-    """A worker's start: the models' sessions loaded once, before its first job."""
-    from .. import api
-    for m in models:
-        api.warm_subject_model(m)
-
-
 def run_jobs(jobs, outdir, jobs_n=None, force=False, progress=None, models=()):
     """Make every job, ``jobs_n`` processes at a time (default: one per CPU).
 
@@ -346,7 +341,44 @@ def run_jobs(jobs, outdir, jobs_n=None, force=False, progress=None, models=()):
             outcomes.append(make_one(job, outdir, force))
             done(outcomes[-1])
     else:
-        with ProcessPoolExecutor(max_workers=min(n, len(jobs)), mp_context=_pool_context(),
-                                 initializer=warm_worker, initargs=(tuple(models),)) as pool:
-            outcomes = run_on(pool, jobs, outdir, force, done, window=2 * n)
+        outcomes = _on_processes(jobs, outdir, min(n, len(jobs)), force, done, models)
     return [o for outs in outcomes for o in outs]
+
+
+def _deaf():
+    """A worker's start: Ctrl-C is its caller's to act on. The engine's compiled kernels run
+    inside ctypes callbacks, which swallow a KeyboardInterrupt: the job went on for
+    minutes while its caller waited for it."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def warm_worker(models=()):
+    """A worker's start: deaf to Ctrl-C (:func:`_deaf`), the models' sessions loaded once,
+    before its first job."""
+    from .. import api
+    _deaf()
+    for m in models:
+        api.warm_subject_model(m)
+
+
+def _on_processes(jobs, outdir, n, force, done, models=()):
+    """:func:`run_on` on ``n`` worker processes; on Ctrl-C (any exception) the workers are
+    stopped at once, not waited for: every file written so far is whole (they are written
+    here, atomically), and nothing more is made."""
+    import multiprocessing
+    before = set(multiprocessing.active_children())
+    pool = ProcessPoolExecutor(max_workers=n, mp_context=_pool_context(),
+                               initializer=warm_worker, initargs=(tuple(models),))
+    try:
+        outcomes = run_on(pool, jobs, outdir, force, done, window=2 * n)
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        workers = set(multiprocessing.active_children()) - before
+        for p in workers:
+            p.terminate()
+        for p in workers:
+            p.join(5)
+        raise
+    pool.shutdown()
+    return outcomes

@@ -132,6 +132,19 @@ def _line_stats(source: Drawing, line) -> dict:
     return out
 
 
+def printed_subject(subject, drawing: Drawing):
+    """The box (photo px) of the photo a subject's puzzle prints, to fill the page
+    (:func:`~dotpuzzle.puzzle.layout.printed_box`); None for the whole photo (``all``, and
+    ``auto``'s fallback, as the contract has it: its group of contours is printed with the
+    photo's whole frame on the page, as ``all``'s)."""
+    if subject is None or subject.mask.all():
+        return None
+    # the box's edges, x1 and y1 exclusive, as coordinates of pixel centres (the line's)
+    x0, y0, x1, y1 = np.asarray(subject.bbox, float) - 0.5
+    (a, b), (c, d) = drawing.to_source(np.array([[x0, y0], [x1, y1]], float))
+    return (float(a), float(b), float(c), float(d))
+
+
 def _whole_photo(h, w, reason=""):
     """The whole photo as the subject: ``all``, or ``auto``'s fallback for ``reason``."""
     from ..subject.find import Subject
