@@ -49,7 +49,8 @@ from dotpuzzle.image.lab import rgb_to_lab_planes
 from dotpuzzle.image.load import load_photo
 from dotpuzzle.subject import find_subject, graphcut, subject_mask
 from dotpuzzle.subject.find import (BOX_MARGIN, THRESHOLD, ZOOM_MARGIN, _box_around, _grown,
-                                    _shrink, _threshold, saliency_map)
+                                    _shrink, _threshold, model_mask, saliency_map)
+from dotpuzzle.subject.zoo import shipped_model
 from dotpuzzle.subject.guided import guided_filter
 from dotpuzzle.subject.mask import clean_mask, judge, resize_mask
 from dotpuzzle.subject.model import model_saliency
@@ -161,7 +162,7 @@ def main(argv=None):
             print(f"{path.stem}  share {subject.area_share:.2f}  "
                   f"{'IoU %.3f' % iou if iou is not None else '         '}  {subject.reason}")
         if args.sheet:
-            candidate = subject_mask(photo.image, **opts)[0] if subject.fallback else None
+            candidate = _rejected(photo.image, opts) if subject.fallback else None
             thumbs.append(_thumb(photo, subject, candidate, iou))
     if args.sheet:
         _sheet(thumbs, args.sheet)
@@ -178,6 +179,13 @@ def main(argv=None):
         print(f"ground truth: {len(v)} photos; mean IoU {v.mean():.3f}; IoU >= 0.5: "
               f"{(v >= 0.5).sum()}; >= 0.7: {(v >= 0.7).sum()}; worst: {worst}")
         print(_halves(ious))
+
+
+def _rejected(image, opts):
+    """The mask a fallback rejected: the model's, or the classical stage's."""
+    if opts.get("method", "model") == "model":
+        return model_mask(image, shipped_model())[0]
+    return subject_mask(image, **{k: v for k, v in opts.items() if k != "method"})[0]
 
 
 def _true_box(truth, photo, margin):
