@@ -1,8 +1,9 @@
 """Stage 6, puzzle: the continuous line into numbered dots on a page (paper 7.2, and beyond).
 
-The line is scaled to fill the page's picture area, dots are placed along it (:mod:`.dots`),
-their numbers placed around them (:mod:`.labels`); a dot whose number finds no free place is
-dropped and the numbers placed again. Everything is in page millimetres from the top-left.
+A subject's box (:func:`printed_box`), or the whole photo's line with the photo's frame kept
+on the page, is scaled to fill the page's picture area, dots are placed along the line
+(:mod:`.dots`), their numbers placed around them (:mod:`.labels`); a dot whose number finds no
+free place is dropped and the numbers placed again. Everything is in page millimetres from the top-left.
 """
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ from .chords import (chord_deviation, drop_offenders, optimal_dots, refill_dots,
 from .dots import place_dots
 from ..errors import UsageError
 from ..drawing.fonts import BOLD, REGULAR, register_fonts
-from .labels import place_labels
+from .labels import merged_pairs, misattached, place_labels
 from ..drawing.line import Line
 from ..polyline import arclength, resample
 from .template import DIFFICULTY_DOTS, PAGES_MM, Template
@@ -180,10 +181,11 @@ def fit_line(line: Line, to_source, picture, inset, frame=None, photo_size=None,
     """The map working px -> page mm that makes the line fill ``picture`` less ``inset``.
 
     ``frame`` (x0, y0, x1, y1 in photo pixels), when given, is fitted instead of the line's own
-    extent, so that puzzles of one photo at several levels share one scale and place. With
-    ``photo_size`` (w, h px) and ``page_size`` (w, h mm), the photo's whole frame stays on the
-    page too (the contract's ``picture_mm``): a subject that is a small part of its photo is
-    enlarged only as far as that allows, and moved off centre first where that is enough.
+    extent, so that puzzles of one photo at several levels share one scale and place; a
+    subject's :func:`printed_box` is fitted so, centred, and the photo's frame may then reach
+    past the page. With ``photo_size`` (w, h px) and ``page_size`` (w, h mm), the photo's whole
+    frame stays on the page too, as the whole photo's puzzles have it: the line is enlarged
+    only as far as that allows, and moved off centre first where that is enough.
 
     Returns
     -------
@@ -219,12 +221,45 @@ def fit_line(line: Line, to_source, picture, inset, frame=None, photo_size=None,
     return to_page, s
 
 
+#: A subject's box is printed with this share of its longer side around it (each side): the
+#: outline is snapped up to ``outline_snap`` px off the mask and its curves smoothed, so the
+#: line reaches a little past the mask's box; with this margin it stays inside on the
+#: samples and the study's small subjects (docs/benchmarks.md section 15), and the page's
+#: scale is then the subject's alone, the same at every difficulty
+SUBJECT_MARGIN = 0.03
+
+
+def printed_box(subject_box, line: Line, to_source, details=(), margin=SUBJECT_MARGIN):
+    """The part of the photo a subject's page prints, (x0, y0, x1, y1) photo pixels: the
+    subject's box with ``margin`` of its longer side around it, grown to hold the line and
+    the given details (working pixels) wherever they reach past it, so that all of them lie
+    in the drawing area once the box fills it."""
+    lo, hi = np.asarray(subject_box[:2], float), np.asarray(subject_box[2:], float)
+    pad = margin * float(np.max(hi - lo))
+    pts = to_source(np.vstack([line.points, *[np.asarray(d, float).reshape(-1, 2)
+                                              for d in details]]))
+    lo = np.minimum(lo - pad, pts.min(axis=0))
+    hi = np.maximum(hi + pad, pts.max(axis=0))
+    return (*lo.tolist(), *hi.tolist())
+
+
+def _fitted(line, to_source, frame, subject_box, source_size, details):
+    """The box :func:`fit_line` fits and the photo size whose frame it keeps on the page:
+    a subject's :func:`printed_box` (with ``frame`` if given) and none, else ``frame`` and
+    ``source_size`` (the whole photo's rule)."""
+    if subject_box is None:
+        return frame, source_size
+    box = subject_box if frame is None else (*np.minimum(subject_box[:2], frame[:2]),
+                                             *np.maximum(subject_box[2:], frame[2:]))
+    return printed_box(box, line, to_source, details), None
+
+
 def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str = "",
                   page: str | None = None, seed: int = 0, gutters=(0.0, 0.0),
                   timings: Timings | None = None, frame=None,
                   orientation: str | None = None, placement: str = "shape",
                   jumps: str = "draw", source_size=None, details=(),
-                  fewest: int | None = None) -> Puzzle:
+                  fewest: int | None = None, subject_box=None) -> Puzzle:
     """Dots and numbers for ``line`` on a page.
 
     Parameters
@@ -244,7 +279,7 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
     gutters : (left, right)
         Extra inner margin for a bound book's page.
     frame : (x0, y0, x1, y1), optional
-        The photo-pixel box to fit to the page (default: the line's extent).
+        The photo-pixel box to fit, the photo's whole frame on the page (default: the line).
     orientation : {'auto', 'portrait', 'landscape'}, optional
         Default the template's; ``auto`` turns the page to whichever shows the picture larger.
     placement : {'shape', 'arc'}
@@ -262,14 +297,16 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
     fewest : int, optional
         With ``shape``: where the numbers do not fit even at the smallest type, fewer dots,
         down to this many (default ``k``: exactly k).
+    subject_box : (x0, y0, x1, y1), optional
+        The subject's box (photo px): its :func:`printed_box` fills the drawing area, centred,
+        and ``picture_mm`` may reach past the page.
     """
     t = timings if timings is not None else Timings()
     register_fonts()
-    lay = _choose_layout(line, to_source, template, page, gutters, orientation, frame,
-                         source_size)
+    frame, kept = _fitted(line, to_source, frame, subject_box, source_size, details)
+    lay = _choose_layout(line, to_source, template, page, gutters, orientation, frame, kept)
     g = _Geometry.of(template)
-    to_page, scale = fit_line(line, to_source, lay.picture, g.inset, frame, source_size,
-                              lay.size_mm)
+    to_page, scale = fit_line(line, to_source, lay.picture, g.inset, frame, kept, lay.size_mm)
     line_mm = to_page(line.beziers)
     frame_mm = _picture_mm(to_page, to_source, source_size, line)
     # the curves through a contour at the photo's edge can bulge a little past it
@@ -296,8 +333,7 @@ def layout_puzzle(line: Line, to_source, template: Template, k: int, title: str 
     return Puzzle(title=title, template=template, layout=lay, line_mm=line_mm, path_mm=path,
                   dots=q[idx], labels=boxes, colors=colors, dot_radius_mm=g.radius,
                   label_font_pt=fpt, level=line.level, stats=stats, jumps=jump,
-                  picture_mm=frame_mm,
-                  details_mm=details_mm)
+                  picture_mm=frame_mm, details_mm=details_mm)
 
 
 @dataclass(frozen=True)
@@ -574,7 +610,8 @@ def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, 
         with t("labels"):
             # numbers keep off the given details as off the line
             printed = np.vstack([q] + [resample(d, 0.25)[0] for d in details_mm])
-            boxes, placed, fpt, bad = _fit_labels(q, idx, lay, g, template, seed, printed, fpt)
+            boxes, placed, fpt, bad = _fit_labels(q, idx, lay, g, template, seed, printed, fpt,
+                                                  shaped[3])
         unplaced = int((~placed).sum())
         if unplaced == 0 and bad <= 0.02 * len(idx):
             return _better(best, (*shaped, boxes, placed, fpt, bad))
@@ -612,9 +649,11 @@ def _better(best, puzzle, keyed=False):
     """Of ``best`` (a ``(key, puzzle)`` pair or None) and ``puzzle`` (a :func:`_shape_puzzle`
     tuple), the one with clear numbers, then chords within :data:`FAITHFUL_MM` of the line,
     then more dots: the pair if ``keyed``, else the puzzle."""
-    _, q, idx, jump, *_, bad = puzzle
+    _, q, idx, jump, _, placed, _, bad = puzzle
     faithful = np.percentile(chord_deviation(q, idx, jump), 95) <= FAITHFUL_MM
-    pair = ((bad <= 0.02 * len(idx), bool(faithful), len(idx)), puzzle)
+    # a number without room is printed over another: never clear (the contract's overlaps)
+    clear = bad <= 0.02 * len(idx) and bool(np.all(placed))
+    pair = ((clear, bool(faithful), len(idx)), puzzle)
     if best is not None and best[0] >= pair[0]:
         pair = best
     return pair if keyed else pair[1]
@@ -642,12 +681,13 @@ def _dropping_unplaced(q, idx, jump, boxes, placed, bad, lay, g: _Geometry, seed
     return idx, jump, boxes, placed, bad
 
 
-def _numbers(q, idx, sizes, lay, g: _Geometry, printed, seed):
+def _numbers(q, idx, sizes, lay, g: _Geometry, printed, seed, unread=False):
     """:func:`.labels.place_labels` for the dots ``q[idx]``: their numbers' boxes, which
-    were placed, which lie on the ``printed`` lines; the two ends keep clear of their
+    were placed, which lie on the ``printed`` lines (and with ``unread``, which are unplaced
+    only for want of a place that reads as their own); the two ends keep clear of their
     markers."""
     return place_labels(q[idx], sizes, g.radius, lay.picture, printed, 0.25,
-                        {0: g.marker, len(idx) - 1: g.marker}, seed)
+                        {0: g.marker, len(idx) - 1: g.marker}, seed, unread=unread)
 
 
 # Numbers whose boxes would cover more than this share of the picture area never all found
@@ -655,29 +695,42 @@ def _numbers(q, idx, sizes, lay, g: _Geometry, printed, seed):
 # smallest is
 CROWDED = 0.08
 
+#: At most this share of the numbers (and at least one) may find no place that reads as their
+#: own at a size, their dots dropped (:func:`_shape_puzzle`) rather than every number printed
+#: smaller: one dot crowded by four others took a hard puzzle's 150 numbers from 12 pt to 7
+UNREAD_SHARE = 0.04
+
 
 def _fit_labels(q, idx, lay, g: _Geometry, template: Template, seed, printed=None,
-                start_pt=None):
+                start_pt=None, fixed=None):
     """Numbers for every dot: at ``start_pt`` (default the template's size), else smaller,
     down to :data:`MIN_LABEL_PT`, until all are placed and at most 2% lie on the hidden line
-    (or on the ``printed`` points, default the line ``q``). Returns the boxes, which were
-    placed, the size and how many numbers are unplaced or on the line."""
+    (or on the ``printed`` points, default the line ``q``); or until the only ones unplaced
+    are a few (:data:`UNREAD_SHARE`) that find no place reading as their own, whose dots can
+    go (not the ends, nor the ``fixed`` ones). Returns the boxes, which were placed, the size
+    and how many numbers are unplaced or on the line."""
     fpt = template.label_font_pt if start_pt is None else start_pt
     printed = q if printed is None else printed
     x0, y0, x1, y1 = lay.picture
     room = CROWDED * (x1 - x0) * (y1 - y0)
+    keep = np.zeros(len(idx), bool) if fixed is None else np.array(fixed, bool)
+    keep[[0, -1]] = True
     best = None
     while True:
         sizes = _label_sizes(len(idx), fpt)
         if fpt > MIN_LABEL_PT and (sizes[:, 0] * sizes[:, 1]).sum() > room:
             fpt = max(MIN_LABEL_PT, round(fpt * 0.85, 2))
             continue
-        boxes, placed, on_line = _numbers(q, idx, sizes, lay, g, printed, seed)
+        boxes, placed, on_line, unread = _numbers(q, idx, sizes, lay, g, printed, seed, True)
         bad = int((~placed).sum()) + int((on_line & placed).sum())
         if best is None or bad < best[0]:
             best = (bad, boxes, placed, fpt)
-        if (~placed).sum() == 0 and on_line.sum() <= 0.02 * len(idx) or fpt <= MIN_LABEL_PT:
+        clear = on_line.sum() <= 0.02 * len(idx)
+        if (~placed).sum() == 0 and clear or fpt <= MIN_LABEL_PT:
             break
+        if clear and np.array_equal(~placed, unread) and not (unread & keep).any() \
+                and unread.sum() <= max(1, UNREAD_SHARE * len(idx)):
+            return boxes, placed, fpt, bad
         fpt = max(MIN_LABEL_PT, round(fpt * 0.85, 2))
     return best[1], best[2], best[3], best[0]
 
@@ -741,7 +794,9 @@ def _color(n, k, template: Template):
 
 
 def check_puzzle(p: Puzzle) -> dict:
-    """The contract's invariants, counted: overlaps, spacing, ambiguity, margins, on-line."""
+    """The contract's invariants, counted: overlaps, spacing, ambiguity, margins, on-line,
+    numbers misattached (nearer another dot than their own) and pairs merged (side by side,
+    reading as one number)."""
     xy, boxes, r = p.dots, p.labels, p.dot_radius_mm
     k = len(xy)
     lab_lab = 0
@@ -771,7 +826,11 @@ def check_puzzle(p: Puzzle) -> dict:
             on_line += 1
     return {"label_label_overlaps": lab_lab, "label_dot_overlaps": lab_dot,
             "min_dot_gap_mm": float(d.min()) if k > 1 else math.inf, "ambiguous": amb,
-            "labels_outside": outside, "labels_clear_of_line": 1 - on_line / max(k, 1)}
+            "labels_outside": outside, "labels_clear_of_line": 1 - on_line / max(k, 1),
+            # every number reads as its own: nearer its dot than any other, and never run
+            # together with another side by side
+            "labels_misattached": int(misattached(boxes, xy).sum()),
+            "labels_merged": len(merged_pairs(boxes))}
 
 
 def puzzle_to_dict(p: Puzzle) -> dict:
