@@ -99,3 +99,62 @@ def test_contours_whose_jumps_take_too_much_of_the_walk_are_left_out():
     # nothing to guard: everything stays
     same, _, _ = _walked(edges, Params(), (None, None), Timings(), share=np.inf)
     assert len(same.segments) == len(segs)
+
+
+# -- the detail level with a subject --------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def chelsea_subject(chelsea_drawing):
+    from dotpuzzle.api import photo_subject
+    return photo_subject(chelsea_drawing.photo, "auto")
+
+
+def test_a_higher_level_draws_more_of_the_subjects_inner_detail(chelsea_drawing, chelsea_subject):
+    from dotpuzzle.polyline import length
+    from dotpuzzle.puzzle.layout import picture_scale
+    from dotpuzzle.puzzle.template import load_template
+    edges, mask = chelsea_drawing.edges, chelsea_subject.mask
+    x0, y0, x1, y1 = chelsea_subject.bbox
+    tol = Params().detail_tolerance_mm / picture_scale(load_template(None), (x1 - x0, y1 - y0))
+    out = {lv: subject_contours(edges, mask, 150, tol, lv)[0] for lv in (1, 2, 3, None)}
+    outline = mask_outline(mask, np.vstack(edges.segments))
+    n = len(outline)
+    inner = {}
+    for lv, e in out.items():
+        assert all(np.array_equal(a, b) for a, b in zip(e.segments[:n], outline))  # one outline
+        assert np.all(e.levels[n:] <= (lv or 3))           # inner contours of the level or coarser
+        inner[lv] = sum(length(s) for s in e.segments[n:])
+    assert 0 < inner[1] < inner[2] < inner[3]              # 72 < 186 < 315 px at 640 px
+    assert inner[3] == inner[None]                         # the top level draws what it did
+    assert len(out[1].segments) == n + 1                   # the most significant one
+
+
+def test_a_level_draws_its_share_of_the_top_levels_inner_contours():
+    # a disc and six equal arcs of level 1 just inside its rim, their jumps lifted: the top
+    # level (3 of 3) draws all six, level 2 four (2/3 of their dots), level 1 two, the most
+    # significant first (the longer arcs); levels up to D chosen anew would draw six at each
+    from dotpuzzle.image.edges import Edges
+    yy, xx = np.mgrid[:400, :400]
+    disc = np.hypot(xx - 200, yy - 200) <= 120
+    arcs = []
+    for i, a in enumerate(np.linspace(0, 2 * np.pi, 6, endpoint=False)):
+        t = np.linspace(a, a + 0.5 + 0.01 * i, 40)            # later arcs a little longer
+        arcs.append(np.column_stack([200 + 110 * np.cos(t), 200 + 110 * np.sin(t)]))
+    segs = (_ring(200, 200, 121, 400),) + tuple(arcs)
+    edges = Edges(segments=segs, levels=np.ones(len(segs), int), closed=np.zeros(len(segs), bool),
+                  maps=np.zeros((3, 400, 400), bool), shape=(400, 400))
+    drawn = {}
+    for lv in (1, 2, 3):
+        out, _ = subject_contours(edges, disc, 200, 2.0, lv, jump_share=np.inf)
+        drawn[lv] = [next(i for i, a in enumerate(arcs) if np.array_equal(a, s))
+                     for s in out.segments[1:]]
+    assert drawn == {1: [5, 4], 2: [5, 4, 3, 2], 3: [5, 4, 3, 2, 1, 0]}
+
+
+def test_a_subjects_puzzle_says_the_level_it_was_drawn_at(chelsea_drawing, chelsea_subject):
+    # the level asked, else the template's (classroom 2, adult 3), in the puzzle and its JSON
+    from dotpuzzle.api import make_puzzle, result_json
+    for level, template, want in ((1, None, 1), (None, None, 2), (None, "adult", 3)):
+        pz = make_puzzle(chelsea_drawing, level, difficulty="easy", template=template,
+                         subject=chelsea_subject)
+        assert pz.level == want and result_json(chelsea_drawing, puzzle=pz)["level"] == want

@@ -111,12 +111,13 @@ def _outgrown(subject, pz, fewest, shape):
 def _puzzle_line(drawing: Drawing, subject, k, level, tpl, page, orientation, seed, span, t,
                  jumps="draw", line_per_dot=None):
     """The drawing a puzzle's line comes from, and the line: the contours chosen to fit its
-    ``k`` dots (``dot_placement="shape"``), or the paper's line simplified to them."""
+    ``k`` dots (``dot_placement="shape"``), or the paper's line simplified to them. The line
+    is at ``level``: the contours chosen are all of it or coarser, so it draws them all."""
     if drawing.params.dot_placement == "shape" and span is None:
         with t("subject"):
             source = subject_drawing(drawing, subject, k, level, tpl, page, orientation,
                                      jumps, line_per_dot)
-        return source, source.line(source.levels, seed)
+        return source, source.line(level, seed)
     return drawing, drawing.line(level, seed, max_edges=puzzle_edges(k), span=span)
 
 
@@ -149,9 +150,10 @@ LINE_PER_DOT = 1.5
 
 def subject_drawing(drawing: Drawing, subject, k: int, level: int, template, page=None,
                     orientation=None, jumps: str = "draw", line_per_dot=None) -> Drawing:
-    """The drawing of a puzzle of ``k`` dots: the subject's outline and inner contours up to
-    ``level``, as many as the dots can draw at ``params.detail_tolerance_mm`` on the page,
-    walked into one line with the drawing's custom ends; with the template's given details
+    """The drawing of a puzzle of ``k`` dots: the subject's outline and inner contours, as
+    many as the dots can draw at ``params.detail_tolerance_mm`` on the page at the top level
+    and fewer, the most significant, at a lower ``level`` (see
+    :func:`~dotpuzzle.subject.contours.subject_contours`), walked into one line with the drawing's custom ends; with the template's given details
     (:func:`~dotpuzzle.subject.contours.given_details`) in ``details``. Jumps the solver
     draws are kept short; with ``jumps="lift"`` an inner contour may lie anywhere. The
     whole photo's contours are a group grown to ``line_per_dot`` dot spacings a dot

@@ -138,7 +138,11 @@ def subject_contours(edges: Edges, mask, dots, tolerance_px, level=None, snap_px
     tolerance_px : float
         How closely the dots should follow a contour (the page's tolerance in working pixels).
     level : int, optional
-        Inner contours come from levels up to this one (default all).
+        The detail level D of the ``edges.n_levels`` = n (default n): how much of the
+        subject's inner detail is drawn (:func:`_at_level`). At n, every inner contour the
+        dots can draw; below it, of those, the ones of levels up to D, the most significant
+        first, while their dots stay within D/n of the top level's. The whole photo, which
+        has no outline: its contours of levels up to D, as many as the dots can draw.
     snap_px, margin_px : float
         See :func:`mask_outline` and :func:`inner_pieces`.
     min_px : float, optional
@@ -166,12 +170,19 @@ def subject_contours(edges: Edges, mask, dots, tolerance_px, level=None, snap_px
     whole = mask.all()
     outline = [] if whole else mask_outline(mask, _points(edges), snap_px)
     budget = int(dots) - sum(turn_cost(r, tolerance_px) for r in outline)
-    pieces, levels = inner_pieces(edges, mask, level, 0.0 if whole else margin_px, min_px)
+    # a subject's inner contours are chosen at the top level, then thinned to the level
+    pieces, levels = inner_pieces(edges, mask, level if whole else edges.n_levels,
+                                  0.0 if whole else margin_px, min_px)
     share = JUMP_SHARE if jump_share is None else jump_share
     if whole and np.isfinite(share):
         chosen, chosen_levels = _grown(pieces, levels, budget, tolerance_px, share, least_px)
     else:
         chosen, chosen_levels = _by_rank(pieces, levels, budget, tolerance_px, outline, share)
+    if not whole:
+        chosen, chosen_levels = _at_level(chosen, chosen_levels, tolerance_px, level,
+                                          edges.n_levels)
+        up_to = levels <= level                   # given details: of the level's contours
+        pieces, levels = [p for p, u in zip(pieces, up_to) if u], levels[up_to]
     segs = tuple(outline) + tuple(chosen)
     lv = np.concatenate([np.ones(len(outline), int), chosen_levels]).astype(edges.levels.dtype)
     closed = np.array([True] * len(outline)
@@ -180,6 +191,31 @@ def subject_contours(edges: Edges, mask, dots, tolerance_px, level=None, snap_px
         given_details(pieces, levels, segs, tolerance_px, details)
     return Edges(segments=segs, levels=lv, closed=closed, maps=edges.maps,
                  shape=edges.shape), given
+
+
+def _at_level(chosen, levels, tolerance_px, level, n):
+    """The inner contours of detail level ``level`` of ``n``, from those of the top level
+    (``chosen``, most significant first): of them, those of levels up to ``level``, in order,
+    while their dots (:func:`turn_cost`) stay within ``level / n`` of all of theirs; at least
+    the first. Level 1 draws the outline and the most significant inner contours, level n all.
+
+    Why a share of the top level's, not the contours of levels up to D chosen anew: the
+    subject's inner contours are held back by their jumps (:data:`JUMP_SHARE`), not by the
+    dots, and the few that fit are mostly of level 1 (length over level ranks them): chosen
+    anew from levels up to 1, 2 and 3, chelsea's drew 132, 144 and 144 px of inner line at
+    hard and expert, the astronaut's 441 px and the boxed motorcycle's 724 px at each. A
+    jump share scaled to the level did not order them either (an early long jump leaves no
+    room for the rest: chelsea's level 2 drew 245 px, its level 3 144 px).
+    """
+    if level >= n or not len(chosen):
+        return chosen, levels
+    up_to = [i for i in range(len(chosen)) if levels[i] <= level]
+    if not up_to:
+        return [], np.zeros(0, int)
+    costs = np.array([turn_cost(chosen[i], tolerance_px) for i in range(len(chosen))])
+    within = np.cumsum(costs[up_to]) <= level / n * costs.sum()
+    keep = up_to[:max(1, int(within.sum()))]     # a prefix: the sums only grow
+    return [chosen[i] for i in keep], np.asarray(levels, int)[keep]
 
 
 def given_details(pieces, levels, drawn, tolerance_px, most=3, max_dots=8):
