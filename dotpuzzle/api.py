@@ -165,7 +165,9 @@ def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = N
     ----------
     drawing : Drawing
     level : int, optional
-        Detail level; default the template's, else 2.
+        Detail level; default the template's, else 2. With a subject, how much of its inner
+        detail is drawn: at the top level as many inner contours as the dots can draw, at 1
+        the outline and the most significant ones.
     dots, difficulty : optional
         The number of dots, or easy / medium / hard / expert; default the template's.
     template : Template or str, optional
