@@ -1,6 +1,7 @@
 """The command line: outputs per the contract, clean refusals (exit 2, one line, no file)."""
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -307,3 +308,84 @@ def test_paper_on_every_command_and_batch_jobs_carry_it():
                                        "--set", "tau=0.5"]))
     p = params_from(job.sets, job.levels)
     assert p == dataclasses.replace(paper_params(), tau=0.5)
+
+
+# -- what the commands say ------------------------------------------------------------------
+
+def test_make_says_in_one_line_what_it_wrote(small, tmp_path, capsys):
+    out, js = tmp_path / "p.pdf", tmp_path / "p.json"
+    argv = ["make", small, "-o", out, "--work-size", 300, "--dots", 20, "--json", js]
+    assert main([str(a) for a in argv]) == 0
+    said = capsys.readouterr()
+    assert said.out.count("\n") == 1 and said.err == ""
+    assert said.out.startswith(f"wrote {out} (") and f", {js}" in said.out
+    assert "20 dots, detail level 2" in said.out and out.exists() and js.exists()
+    assert main([str(a) for a in argv + ["-q"]]) == 0
+    assert capsys.readouterr() == ("", "")                  # -q: nothing at all
+
+
+def test_make_with_its_json_on_standard_output_keeps_that_json(small, tmp_path):
+    r = subprocess.run([sys.executable, "-m", "dotpuzzle.cli.main", "make", str(small), "-o",
+                        str(tmp_path / "p.pdf"), "--work-size", "300", "--dots", "20",
+                        "--json", "-"], capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["version"] == 1                    # nothing else on stdout
+    assert r.stderr.startswith(f"wrote {tmp_path / 'p.pdf'} (") and "standard output" in r.stderr
+
+
+def test_a_fallback_says_what_is_drawn_instead(small, tmp_path, capsys, monkeypatch):
+    from dotpuzzle import api
+    from dotpuzzle.puzzle.compose import _whole_photo
+    monkeypatch.setattr(api, "photo_subject",
+                        lambda photo, subject: _whole_photo(*photo.image.shape[:2], "no clear subject"))
+    assert main(["make", str(small), "-o", str(tmp_path / "p.pdf"), "--work-size", "300",
+                 "--dots", "20", "-q"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no clear subject, so the whole photo's most significant " \
+        "contours are drawn instead; --subject X0,Y0,X1,Y1 says where it is" in err
+
+
+@pytest.mark.parametrize("command", ["edges", "draw", "make", "batch", "serve"])
+def test_each_commands_help_gives_examples(command, capsys):
+    with pytest.raises(SystemExit) as e:
+        main([command, "--help"])
+    assert e.value.code == 0
+    text = capsys.readouterr().out
+    examples = text.split("examples:\n", 1)[1].split("\n\n")[0].splitlines()
+    assert 2 <= len(examples) <= 3 and all(x.startswith(f"  dotpuzzle {command}") for x in examples)
+    if command in ("make", "batch"):
+        flat = " ".join(text.split())
+        assert "easy 30, medium 75, hard 150, expert 450 dots" in flat
+        assert "(ranges 20-40, 50-100, 100-200, 300-1000)" in flat
+    if command in ("draw", "make", "batch"):
+        assert "detail level 1..N, 1 the coarsest" in " ".join(text.split())
+
+
+LIBRARIES = ("pillow", "numba", "reportlab", "scipy", "onnx", "numpy", "scikit", "skimage",
+             "starlette", "uvicorn", "python-multipart", "python_multipart", "rustworkx",
+             "pooch", "platformdirs", "opencv", "tqdm", "llvm")
+
+
+def test_no_message_a_user_sees_names_a_library():
+    # the text of every error raised and line printed in the package, and the web page's own
+    # words (Dask is named where a user chooses it, --scheduler: not a library behind them)
+    import ast
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[1] / "dotpuzzle"
+    said = []
+    for f in root.rglob("*.py"):
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.Call) and (getattr(node.func, "id", "") or getattr(
+                    node.func, "attr", "")) in ("print", "InputError", "UsageError",
+                                                "UploadError", "_refuse", "HTTPError"):
+                said += [(f.name, s.value) for s in ast.walk(node)
+                         if isinstance(s, ast.Constant) and isinstance(s.value, str)]
+    for f in (root / "web" / "static").iterdir():
+        if f.suffix in (".js", ".html"):
+            said += [(f.name, s) for s in re.findall(r"[\"'`]([^\"'`\n]{12,})[\"'`]", f.read_text())]
+            said += [(f.name, s) for s in re.findall(r">([^<>]{12,})<", f.read_text())]
+    from dotpuzzle.image.load import UNREADABLE
+    said.append(("load.py", UNREADABLE))
+    assert len(said) > 200
+    named = [(f, s) for f, s in said if any(lib in s.lower() for lib in LIBRARIES)]
+    assert not named, named

@@ -295,7 +295,7 @@ def test_book_with_progress_equals_batch_book(client, photos, tmp_path):
     assert [(e["done"], e["total"]) for e in events] == [(0, 3), (1, 3), (2, 3), (3, 3), (3, 3)]
     assert [e.get("ok") for e in events[1:4]] == [True, False, True]
     assert events[-1]["skipped"] == [{"name": "notes.txt",
-                                      "error": "notes.txt: not an image Pillow can read"}]
+                                      "error": "notes.txt: " + UNREADABLE}]
     run_cli("batch", photos / "chelsea.jpg", photos / "motorcycle.jpg", "-o", tmp_path / "out",
             "--book", tmp_path / "book.pdf", "--difficulty", "easy", "--jobs", "1")
     book = base64.b64decode(events[-1]["pdf"])

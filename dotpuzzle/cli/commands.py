@@ -125,8 +125,8 @@ def cmd_make(args):
     if puzzle.subject.get("fallback"):
         why = puzzle.subject["reason"]
         why = why if why.startswith("no clear subject") else f"no clear subject ({why})"
-        print(f"dotpuzzle: {args.photo}: {why}, so the whole photo is drawn; "
-              "--subject X0,Y0,X1,Y1 says where it is", file=sys.stderr)
+        print(f"dotpuzzle: {args.photo}: {why}, so the whole photo's most significant contours "
+              "are drawn instead; --subject X0,Y0,X1,Y1 says where it is", file=sys.stderr)
     t0 = time.perf_counter()
     save_pdf(puzzle, out)
     drawing.timings["pdf"] = time.perf_counter() - t0
@@ -140,7 +140,20 @@ def cmd_make(args):
         debug.subject_picture(args.debug_dir, drawing.photo, drawing.subject)
     if args.json:
         api.save_json(api.result_json(drawing, puzzle=puzzle), args.json)
+    if not args.quiet:
+        _say_made(args, out, puzzle)
     return 0
+
+
+def _say_made(args, out, puzzle):
+    """``make``'s one line on success: the files it wrote. On standard output, unless one of
+    them went there (``-``): then on standard error, so that standard output holds only it."""
+    files = [str(out)] + [str(f) for f in (args.svg, args.png, args.json) if f is not None]
+    named = ["standard output" if f == "-" else f for f in files]
+    line = (f"wrote {named[0]} (worksheet and answer key: {puzzle.n_dots} dots, detail level "
+            f"{puzzle.level})" + "".join(f", {f}" for f in named[1:])
+            + (f" and the stages' pictures in {args.debug_dir}" if args.debug_dir else ""))
+    print(line, file=sys.stderr if "-" in files else sys.stdout)
 
 
 def cmd_serve(args):

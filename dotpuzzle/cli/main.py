@@ -12,7 +12,8 @@ import sys
 from .. import __version__
 from ..errors import DotpuzzleError, UsageError
 from . import batch, commands
-from .options import COMMON, LINE, PUZZLE, add_options
+from .options import (COMMON, DIFFICULTY_DOTS_TEXT, DIFFICULTY_RANGES_TEXT, LINE, PUZZLE,
+                      add_options)
 
 # name: (function, help, the options it takes in their order, what this command makes of some)
 COMMANDS = {
@@ -23,7 +24,7 @@ COMMANDS = {
              ("photo", "output", "draw_level", "stroke_width", "png_size", *LINE, *COMMON),
              {"output": dict(required=True, metavar="line.svg|line.pdf|line.png")}),
     "make": (commands.cmd_make, "the connect-the-dots puzzle: worksheet and answer key",
-             ("photo", "output", *PUZZLE, *LINE, "svg", "png", *COMMON),
+             ("photo", "output", *PUZZLE, *LINE, "svg", "png", *COMMON, "quiet"),
              {"output": dict(metavar="puzzle.pdf",
                              help="default: the photo's name with .pdf, in the current folder")}),
     "batch": (batch.cmd_batch, "many photos into puzzles and a book",
@@ -33,6 +34,31 @@ COMMANDS = {
     "serve": (commands.cmd_serve, "the web page for teachers on http://HOST:PORT/",
               ("host", "port", "workers", "work_size", "set", "paper"), {}),
 }
+
+# Two or three examples at the foot of each command's --help (run from the repository: its samples)
+EXAMPLES = {
+    "edges": ["dotpuzzle edges samples/motorcycle.jpg -o edges.png",
+              "dotpuzzle edges photo.jpg -o edges.png --levels 4 --json edges.json"],
+    "draw": ["dotpuzzle draw samples/motorcycle.jpg -o line.svg",
+             "dotpuzzle draw photo.jpg -o levels.png --level all --png-size 1200",
+             "dotpuzzle draw photo.jpg -o line.pdf --level 1 --start 10,400 --end 900,400"],
+    "make": ["dotpuzzle make samples/motorcycle.jpg --subject 110,80,960,640",
+             "dotpuzzle make cat.jpg --difficulty hard --level 3 -o cat.pdf",
+             "dotpuzzle make photo.jpg --dots 60 --subject all --template adult --json photo.json"],
+    "batch": ["dotpuzzle batch photos/ -o puzzles --book book.pdf",
+              "dotpuzzle batch --manifest class.csv -o puzzles --jobs 2",
+              "dotpuzzle batch cat.jpg dog.jpg -o puzzles --all-levels --book set.pdf"],
+    "serve": ["dotpuzzle serve",
+              "dotpuzzle serve --host 0.0.0.0 --port 8080 --workers 2"],
+}
+
+
+def _epilog(name):
+    lines = ["examples:", *(f"  {e}" for e in EXAMPLES[name])]
+    if name in ("make", "batch"):
+        lines += ["", f"difficulties: {DIFFICULTY_DOTS_TEXT}", f"  {DIFFICULTY_RANGES_TEXT}"]
+    return "\n".join(lines)
+
 
 # The library's names for what the command line calls otherwise (the rest: --name).
 FLAGS = {"output": "-o", "outdir": "-o", "inputs": "batch"}
@@ -47,12 +73,18 @@ class _Parser(argparse.ArgumentParser):
 def build_parser():
     """The parser of every command, from :data:`COMMANDS` and the option table."""
     top = _Parser(prog="dotpuzzle", description="Photos into continuous line illustrations "
-                                                 "and connect-the-dots puzzles.")
+                                                 "and connect-the-dots puzzles.",
+                  epilog="example:\n  dotpuzzle make samples/motorcycle.jpg --subject "
+                         "110,80,960,640\n\n'dotpuzzle COMMAND --help' says more of each.",
+                  formatter_class=argparse.RawDescriptionHelpFormatter)
     top.add_argument("--version", action="version", version=f"dotpuzzle {__version__}")
     sub = top.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
     sub.required = True
     for name, (_, help_, options, tailored) in COMMANDS.items():
-        add_options(sub.add_parser(name, help=help_), options, tailored)
+        add_options(sub.add_parser(name, help=help_, description=help_[:1].upper() + help_[1:]
+                                   + ".", epilog=_epilog(name),
+                                   formatter_class=argparse.RawDescriptionHelpFormatter),
+                    options, tailored)
     return top
 
 

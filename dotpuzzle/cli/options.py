@@ -7,7 +7,14 @@ from __future__ import annotations
 
 import argparse
 
+from ..puzzle.template import DIFFICULTY_DOTS
+
 DIFFICULTIES = ("easy", "medium", "hard", "expert")
+
+#: What --help says of the difficulties: "easy 30, medium 75, ... dots", "(ranges 20-40, ...)"
+DIFFICULTY_DOTS_TEXT = ", ".join(f"{d} {DIFFICULTY_DOTS[d][2]}" for d in DIFFICULTIES) + " dots"
+DIFFICULTY_RANGES_TEXT = "(ranges " + ", ".join(
+    f"{DIFFICULTY_DOTS[d][0]}-{DIFFICULTY_DOTS[d][1]}" for d in DIFFICULTIES) + ")"
 
 
 def point(text):
@@ -47,9 +54,13 @@ OPTIONS = {
     "seed": _opt("--seed", type=whole(0), default=0, help="random seed, 0 or more (default 0)"),
     # the puzzle
     "level": _opt("--level", type=int, default=None, metavar="D",
-                  help="detail level 1..N (default 2, or the template's)"),
-    "dots": _opt("--dots", type=int, metavar="K", help="number of dots"),
-    "difficulty": _opt("--difficulty", choices=DIFFICULTIES),
+                  help="detail level 1..N, 1 the coarsest (the outline and the most significant "
+                       "contours), N every detail the dots can draw (default 2, or the "
+                       "template's)"),
+    "dots": _opt("--dots", type=int, metavar="K", help="number of dots (10..2000)"),
+    "difficulty": _opt("--difficulty", choices=DIFFICULTIES,
+                       help=f"{DIFFICULTY_DOTS_TEXT} {DIFFICULTY_RANGES_TEXT}; default the "
+                            "template's"),
     "page": _opt("--page", choices=("a4", "letter")),
     "orientation": _opt("--orientation", choices=("auto", "portrait", "landscape"),
                         help="page orientation (default: the template's, auto = the larger "
@@ -78,7 +89,8 @@ OPTIONS = {
     "debug_dir": _opt("--debug-dir", metavar="D", help="write each stage's picture to D"),
     # draw
     "draw_level": _opt("--level", dest="level", default=None, metavar="D|all",
-                       help="detail level 1..N, or all side by side (default 2)"),
+                       help="detail level 1..N, 1 the coarsest (fewest details), N every "
+                            "detail; or all side by side (default 2)"),
     "stroke_width": _opt("--stroke-width", type=float, default=2.0, metavar="W",
                          help="line width in photo pixels (default 2)"),
     "png_size": _opt("--png-size", type=whole(16), default=None, metavar="PX",
@@ -86,6 +98,8 @@ OPTIONS = {
     # make
     "svg": _opt("--svg", metavar="F", help="also write the puzzle page as SVG"),
     "png": _opt("--png", metavar="F", help="also write the puzzle page as PNG"),
+    "quiet": _opt("-q", "--quiet", action="store_true",
+                  help="print nothing on success (else one line: what was written)"),
     # batch
     "book": _opt("--book", metavar="book.pdf", help="also one printable book of them all"),
     "jobs": _opt("--jobs", type=whole(1), default=None, metavar="J",

@@ -22,6 +22,9 @@ from ..errors import InputError, UsageError
 #: Photos with more pixels than this are refused before decoding (a decompression-bomb guard).
 MAX_PIXELS = 100_000_000
 
+#: Why a file that is not an image is refused (the formats in its words, no library's name)
+UNREADABLE = "not an image file dotpuzzle can read (JPEG, PNG, WebP, TIFF, BMP or GIF)"
+
 
 @dataclass(frozen=True)
 class Photo:
@@ -167,7 +170,7 @@ def load_photo(path, work_size: int = 1024) -> Photo:
     except InputError:
         raise
     except UnidentifiedImageError:
-        raise _refuse(path, "not an image Pillow can read") from None
+        raise _refuse(path, UNREADABLE) from None
     except Image.DecompressionBombError:
         raise _refuse(path, f"image is above the limit of {MAX_PIXELS // 1_000_000} megapixels") \
             from None

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from .. import api
 from ..errors import InputError
-from ..image.load import load_photo
+from ..image.load import UNREADABLE, load_photo
 from ..puzzle.page import pdf_bytes, png_bytes
 from . import options as _options
 from .options import say  # noqa: F401 - the pool's workers report errors with it
@@ -43,7 +43,7 @@ def _named(e: InputError, path, name) -> InputError:
 
 def refusal(path, name, e: InputError) -> InputError:
     """Why a photo was refused, in the client's words (HEIC said plainly)."""
-    if "Pillow can read" in e.message and is_heif(path):
+    if UNREADABLE in e.message and is_heif(path):
         return InputError(f"{name}: this is a HEIC photo (an iPhone's own format), which "
                           "cannot be read here; save it as JPEG (on the iPhone: Settings, "
                           "Camera, Formats, Most Compatible) and try again")

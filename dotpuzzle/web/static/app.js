@@ -144,7 +144,7 @@ function showPreview(out, seconds) {
   let text = `${out.dots} dots at detail level ${out.level}, made in ${seconds.toFixed(1)} s.`;
   if (out.subject && out.subject.fallback) {
     const why = out.subject.reason || "no clear subject was found";
-    text += ` ${why.charAt(0).toUpperCase()}${why.slice(1)}, so the whole photo is drawn:` +
+    text += ` ${why.charAt(0).toUpperCase()}${why.slice(1)}, so the whole photo's most significant contours are drawn instead:` +
       " drag a box around the subject to say where it is.";
   }
   if (out.engine_takes && !out.engine_takes.subject && ($("subject-mode").value === "box")) {
