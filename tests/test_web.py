@@ -18,13 +18,14 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("starlette", reason="the web extra is not installed: pip install '.[web]'")
-pytest.importorskip("python_multipart", reason="the web extra is not installed")
+pytest.importorskip("starlette", reason="the web page's dependencies are not installed")
+pytest.importorskip("python_multipart", reason="the web page's dependencies are not installed")
 with warnings.catch_warnings():
     warnings.simplefilter("ignore")        # starlette's notice that it prefers httpx2
     from starlette.testclient import TestClient
 
 from dotpuzzle.cli.main import main as cli                      # noqa: E402
+from dotpuzzle.image.load import UNREADABLE                     # noqa: E402
 from dotpuzzle.web import create_app                            # noqa: E402
 from dotpuzzle.web.pool import Busy, ClientGone, Pool, Timeout, WorkerLost  # noqa: E402
 from dotpuzzle.web.upload import UploadError, read_form         # noqa: E402
@@ -538,7 +539,7 @@ def test_serve_warns_off_loopback(monkeypatch, capsys):
 
 
 def test_serve_command(monkeypatch, capsys):
-    """``dotpuzzle serve`` passes its options on; without the extra, one line and status 2."""
+    """``dotpuzzle serve`` passes its options on; without its parts, one line and status 2."""
     import dotpuzzle.web as web
     calls = []
     monkeypatch.setattr(web, "serve", lambda *a, **k: calls.append((a, k)) or 0)
@@ -548,7 +549,8 @@ def test_serve_command(monkeypatch, capsys):
     monkeypatch.setattr(web, "missing", lambda: ["starlette"])
     assert cli(["serve"]) == 2
     assert capsys.readouterr().err == \
-        "dotpuzzle: the web page needs its extra: pip install 'dotpuzzle[web]'\n"
+        "dotpuzzle: this installation lacks the web page's parts: install dotpuzzle again " \
+        "(pip install dotpuzzle, or pip install . in its folder)\n"
 
 
 @pytest.mark.parametrize("argv,words", [

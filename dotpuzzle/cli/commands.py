@@ -148,7 +148,8 @@ def cmd_make(args):
 def _say_made(args, out, puzzle):
     """``make``'s one line on success: the files it wrote. On standard output, unless one of
     them went there (``-``): then on standard error, so that standard output holds only it."""
-    files = [str(out)] + [str(f) for f in (args.svg, args.png, args.json) if f is not None]
+    files = [str(args.output if args.output is not None else Path(out).name)]   # as given
+    files += [str(f) for f in (args.svg, args.png, args.json) if f is not None]
     named = ["standard output" if f == "-" else f for f in files]
     line = (f"wrote {named[0]} (worksheet and answer key: {puzzle.n_dots} dots, detail level "
             f"{puzzle.level})" + "".join(f", {f}" for f in named[1:])
