@@ -152,8 +152,9 @@ def subject_drawing(drawing: Drawing, subject, k: int, level: int, template, pag
                     orientation=None, jumps: str = "draw", line_per_dot=None) -> Drawing:
     """The drawing of a puzzle of ``k`` dots: the subject's outline and inner contours, as
     many as the dots can draw at ``params.detail_tolerance_mm`` on the page at the top level
-    and fewer, the most significant, at a lower ``level`` (see
-    :func:`~dotpuzzle.subject.contours.subject_contours`), walked into one line with the drawing's custom ends; with the template's given details
+    and fewer, the most significant, at a lower ``level``
+    (:func:`~dotpuzzle.subject.contours.subject_contours`), walked into one line with the
+    drawing's custom ends; with the template's given details
     (:func:`~dotpuzzle.subject.contours.given_details`) in ``details``. Jumps the solver
     draws are kept short; with ``jumps="lift"`` an inner contour may lie anywhere. The
     whole photo's contours are a group grown to ``line_per_dot`` dot spacings a dot
