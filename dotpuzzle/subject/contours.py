@@ -202,8 +202,9 @@ def _at_level(chosen, levels, tolerance_px, level, n):
     Why a share of the top level's, not the contours of levels up to D chosen anew: the
     subject's inner contours are held back by their jumps (:data:`JUMP_SHARE`), not by the
     dots, and the few that fit are mostly of level 1 (length over level ranks them): chosen
-    anew from levels up to 1, 2 and 3, chelsea's drew 132, 144 and 144 px of inner line at
-    hard and expert, the astronaut's 441 px and the boxed motorcycle's 724 px at each. A
+    anew from levels up to 1, 2 and 3 (at work size 1024), chelsea's drew 132, 144 and 144 px
+    of inner line at hard and expert, the astronaut's 441 px and the boxed motorcycle's 724 px
+    at each. A
     jump share scaled to the level did not order them either (an early long jump leaves no
     room for the rest: chelsea's level 2 drew 245 px, its level 3 144 px).
     """
