@@ -249,6 +249,18 @@ def test_preview_gives_both_pages(client, photos):
     assert sizes[0] == sizes[1] and min(sizes[0]) > 300
 
 
+def test_the_previews_detail_is_the_level_asked_or_the_templates(photos, monkeypatch):
+    """What the page says beside the preview ("... at detail level D") is the level the
+    puzzle of the subject was drawn at: the one asked, else the template's."""
+    from dotpuzzle.web import options, work
+    monkeypatch.setattr(work, "_DRAWINGS", {})
+    path = str(photos / "chelsea.jpg")
+    for form, want in (({}, 2), ({"level": "1"}, 1), ({"template": "adult"}, 3)):
+        out, _ = work.preview(path, "chelsea.jpg", options.parse(dict(form, difficulty="easy")),
+                              WORK)
+        assert out["level"] == want, form
+
+
 def test_previews_of_one_photo_trace_it_once(photos, monkeypatch):
     """A preview after a change of layout options reuses the worker's drawing of the photo,
     and gives the pages a fresh run gives."""
