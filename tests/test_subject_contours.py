@@ -124,9 +124,12 @@ def test_a_higher_level_draws_more_of_the_subjects_inner_detail(chelsea_drawing,
         assert all(np.array_equal(a, b) for a, b in zip(e.segments[:n], outline))  # one outline
         assert np.all(e.levels[n:] <= (lv or 3))           # inner contours of the level or coarser
         inner[lv] = sum(length(s) for s in e.segments[n:])
-    assert 0 < inner[1] < inner[2] < inner[3]              # 72 < 186 < 315 px at 640 px
+    assert 0 < inner[1] < inner[2] < inner[3]              # 96 < 186 < 315 px at 640 px
     assert inner[3] == inner[None]                         # the top level draws what it did
-    assert len(out[1].segments) == n + 1                   # the most significant one
+    assert len(out[1].segments) <= len(out[2].segments) < len(out[3].segments)
+    # level 1: the top level's most significant inner contour of level 1 comes first
+    top = [s for s, lv in zip(out[3].segments[n:], out[3].levels[n:]) if lv == 1]
+    assert np.array_equal(out[1].segments[n], top[0])
 
 
 def test_a_level_draws_its_share_of_the_top_levels_inner_contours():

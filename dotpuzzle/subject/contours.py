@@ -196,8 +196,10 @@ def subject_contours(edges: Edges, mask, dots, tolerance_px, level=None, snap_px
 def _at_level(chosen, levels, tolerance_px, level, n):
     """The inner contours of detail level ``level`` of ``n``, from those of the top level
     (``chosen``, most significant first): of them, those of levels up to ``level``, in order,
-    while their dots (:func:`turn_cost`) stay within ``level / n`` of all of theirs; at least
-    the first. Level 1 draws the outline and the most significant inner contours, level n all.
+    each whose dots (:func:`turn_cost`) still fit within ``level / n`` of all of theirs (one
+    that does not is passed over, as :func:`_by_rank` passes over one the budget cannot
+    take); always the first. Level 1 draws the outline and the most significant inner
+    contours, level n all of them.
 
     Why a share of the top level's, not the contours of levels up to D chosen anew: the
     subject's inner contours are held back by their jumps (:data:`JUMP_SHARE`), not by the
@@ -213,9 +215,11 @@ def _at_level(chosen, levels, tolerance_px, level, n):
     up_to = [i for i in range(len(chosen)) if levels[i] <= level]
     if not up_to:
         return [], np.zeros(0, int)
-    costs = np.array([turn_cost(chosen[i], tolerance_px) for i in range(len(chosen))])
-    within = np.cumsum(costs[up_to]) <= level / n * costs.sum()
-    keep = up_to[:max(1, int(within.sum()))]     # a prefix: the sums only grow
+    costs = [turn_cost(p, tolerance_px) for p in chosen]
+    budget, keep = level / n * sum(costs), []
+    for i in up_to:
+        if not keep or sum(costs[j] for j in keep) + costs[i] <= budget:
+            keep.append(i)
     return [chosen[i] for i in keep], np.asarray(levels, int)[keep]
 
 
