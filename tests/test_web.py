@@ -18,13 +18,14 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("starlette", reason="the web extra is not installed: pip install '.[web]'")
-pytest.importorskip("python_multipart", reason="the web extra is not installed")
+pytest.importorskip("starlette", reason="the web page's dependencies are not installed")
+pytest.importorskip("python_multipart", reason="the web page's dependencies are not installed")
 with warnings.catch_warnings():
     warnings.simplefilter("ignore")        # starlette's notice that it prefers httpx2
     from starlette.testclient import TestClient
 
 from dotpuzzle.cli.main import main as cli                      # noqa: E402
+from dotpuzzle.image.load import UNREADABLE                     # noqa: E402
 from dotpuzzle.web import create_app                            # noqa: E402
 from dotpuzzle.web.pool import Busy, ClientGone, Pool, Timeout, WorkerLost  # noqa: E402
 from dotpuzzle.web.upload import UploadError, read_form         # noqa: E402
@@ -248,6 +249,18 @@ def test_preview_gives_both_pages(client, photos):
     assert sizes[0] == sizes[1] and min(sizes[0]) > 300
 
 
+def test_the_previews_detail_is_the_level_asked_or_the_templates(photos, monkeypatch):
+    """What the page says beside the preview ("... at detail level D") is the level the
+    puzzle of the subject was drawn at: the one asked, else the template's."""
+    from dotpuzzle.web import options, work
+    monkeypatch.setattr(work, "_DRAWINGS", {})
+    path = str(photos / "chelsea.jpg")
+    for form, want in (({}, 2), ({"level": "1"}, 1), ({"template": "adult"}, 3)):
+        out, _ = work.preview(path, "chelsea.jpg", options.parse(dict(form, difficulty="easy")),
+                              WORK)
+        assert out["level"] == want, form
+
+
 def test_previews_of_one_photo_trace_it_once(photos, monkeypatch):
     """A preview after a change of layout options reuses the worker's drawing of the photo,
     and gives the pages a fresh run gives."""
@@ -295,7 +308,7 @@ def test_book_with_progress_equals_batch_book(client, photos, tmp_path):
     assert [(e["done"], e["total"]) for e in events] == [(0, 3), (1, 3), (2, 3), (3, 3), (3, 3)]
     assert [e.get("ok") for e in events[1:4]] == [True, False, True]
     assert events[-1]["skipped"] == [{"name": "notes.txt",
-                                      "error": "notes.txt: not an image Pillow can read"}]
+                                      "error": "notes.txt: " + UNREADABLE}]
     run_cli("batch", photos / "chelsea.jpg", photos / "motorcycle.jpg", "-o", tmp_path / "out",
             "--book", tmp_path / "book.pdf", "--difficulty", "easy", "--jobs", "1")
     book = base64.b64decode(events[-1]["pdf"])
@@ -538,7 +551,7 @@ def test_serve_warns_off_loopback(monkeypatch, capsys):
 
 
 def test_serve_command(monkeypatch, capsys):
-    """``dotpuzzle serve`` passes its options on; without the extra, one line and status 2."""
+    """``dotpuzzle serve`` passes its options on; without its parts, one line and status 2."""
     import dotpuzzle.web as web
     calls = []
     monkeypatch.setattr(web, "serve", lambda *a, **k: calls.append((a, k)) or 0)
@@ -551,7 +564,8 @@ def test_serve_command(monkeypatch, capsys):
     monkeypatch.setattr(web, "missing", lambda: ["starlette"])
     assert cli(["serve"]) == 2
     assert capsys.readouterr().err == \
-        "dotpuzzle: the web page needs its extra: pip install 'dotpuzzle[web]'\n"
+        "dotpuzzle: this installation lacks the web page's parts: install dotpuzzle again " \
+        "(pip install dotpuzzle, or pip install . in its folder)\n"
 
 
 @pytest.mark.parametrize("argv,words", [

@@ -139,8 +139,9 @@ def cmd_make(args):
         if puzzle.subject.get("fallback"):
             why = puzzle.subject["reason"]
             why = why if why.startswith("no clear subject") else f"no clear subject ({why})"
-            print(f"dotpuzzle: {args.photo}: {why}, so the whole photo is drawn; "
-                  "--subject X0,Y0,X1,Y1 says where it is", file=sys.stderr)
+            print(f"dotpuzzle: {args.photo}: {why}, so the whole photo's most significant "
+                  "contours are drawn instead; --subject X0,Y0,X1,Y1 says where it is",
+                  file=sys.stderr)
         t0 = time.perf_counter()
         save_pdf(puzzle, out)
         drawing.timings["pdf"] = time.perf_counter() - t0
@@ -154,7 +155,21 @@ def cmd_make(args):
         debug.edges_pictures(args.debug_dir, drawing.photo, drawing.edges, drawing.timings)
         debug.graph_pictures(args.debug_dir, drawing, drawing.line(puzzle.level, args.seed))
         debug.subject_picture(args.debug_dir, drawing.photo, drawing.subject)
+    if not args.quiet:
+        _say_made(args, out, puzzle)
     return 0
+
+
+def _say_made(args, out, puzzle):
+    """``make``'s one line on success: the files it wrote. On standard output, unless one of
+    them went there (``-``): then on standard error, so that standard output holds only it."""
+    files = [str(args.output if args.output is not None else Path(out).name)]   # as given
+    files += [str(f) for f in (args.svg, args.png, args.json) if f is not None]
+    named = ["standard output" if f == "-" else f for f in files]
+    line = (f"wrote {named[0]} (worksheet and answer key: {puzzle.n_dots} dots, detail level "
+            f"{puzzle.level})" + "".join(f", {f}" for f in named[1:])
+            + (f" and the stages' pictures in {args.debug_dir}" if args.debug_dir else ""))
+    print(line, file=sys.stderr if "-" in files else sys.stdout)
 
 
 def cmd_serve(args):
