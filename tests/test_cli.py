@@ -390,7 +390,7 @@ def test_a_fallback_says_what_is_drawn_instead(small, tmp_path, capsys, monkeypa
     from dotpuzzle import api
     from dotpuzzle.puzzle.compose import _whole_photo
     monkeypatch.setattr(api, "photo_subject",
-                        lambda photo, subject, **how: _whole_photo(*photo.image.shape[:2], "no clear subject"))
+                        lambda photo, subject, *how, **kw: _whole_photo(*photo.image.shape[:2], "no clear subject"))
     assert main(["make", str(small), "-o", str(tmp_path / "p.pdf"), "--work-size", "300",
                  "--dots", "20", "-q"]) == 0
     err = capsys.readouterr().err
@@ -414,7 +414,7 @@ def test_each_commands_help_gives_examples(command, capsys):
         assert "detail level 1..N, 1 the coarsest" in " ".join(text.split())
 
 
-LIBRARIES = ("pillow", "numba", "reportlab", "scipy", "onnx", "numpy", "scikit", "skimage",
+LIBRARIES = ("pillow", "numba", "reportlab", "scipy", "onnxruntime", "numpy", "scikit", "skimage",
              "starlette", "uvicorn", "python-multipart", "python_multipart", "rustworkx",
              "pooch", "platformdirs", "opencv", "tqdm", "llvm")
 

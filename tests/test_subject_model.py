@@ -147,7 +147,7 @@ def test_without_onnxruntime_the_classical_stage_runs(monkeypatch, capsys, chels
     t = find_subject(chelsea)
     err = capsys.readouterr().err
     assert s.method == t.method == "saliency" and _digest(s.mask) == "b43cd8aca700c8e1"
-    assert err.count("\n") == 1 and "onnxruntime" in err and "Traceback" not in err
+    assert err.count("\n") == 1 and "subject model cannot run here" in err and "Traceback" not in err
 
 
 def test_method_and_params():

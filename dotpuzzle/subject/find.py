@@ -119,8 +119,9 @@ def _method(method: str) -> str:
     if method == "model" and not learned.available():
         if not _told:
             _told.append(True)
-            print("dotpuzzle: onnxruntime cannot be imported, so the subject is found by the "
-                  "classical saliency stage (pip install onnxruntime for the model)",
+            print("dotpuzzle: the subject model cannot run here (its runtime is not installed), "
+                  "so the subject is found by the classical stage; reinstalling dotpuzzle "
+                  "brings the model back",
                   file=sys.stderr, flush=True)
         return "saliency"
     return method
