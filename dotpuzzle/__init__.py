@@ -19,6 +19,10 @@ import os as _os
 # spinning threads burn a core between kernels, and on a busy machine made the edge stage
 # take 2.2 s of CPU instead of 1.4 s (docs/benchmarks.md, section 14). Same bytes.
 _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+# onnxruntime's telemetry, on its import, writes a session id file (.ses) into TMPDIR and
+# would report to Microsoft where there is a network: dotpuzzle keeps nothing and says
+# nothing about its users (docs/web.md), so it is off unless the user set it
+_os.environ.setdefault("ORT_DISABLE_TELEMETRY", "1")
 del _os
 
 # Names are imported on first use (PEP 562), as scikit-image does: the CLI then starts
