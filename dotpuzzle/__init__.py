@@ -19,6 +19,10 @@ import os as _os
 # spinning threads burn a core between kernels, and on a busy machine made the edge stage
 # take 2.2 s of CPU instead of 1.4 s (docs/benchmarks.md, section 14). Same bytes.
 _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+# onnxruntime's telemetry, on its import, writes a session id file (.ses) into TMPDIR and
+# would report to Microsoft where there is a network: dotpuzzle keeps nothing and says
+# nothing about its users (docs/web.md), so it is off unless the user set it
+_os.environ.setdefault("ORT_DISABLE_TELEMETRY", "1")
 del _os
 
 # Names are imported on first use (PEP 562), as scikit-image does: the CLI then starts
@@ -34,6 +38,7 @@ _LAZY = {
     "params": ("Params",),
     "puzzle.layout": ("Puzzle",),
     "puzzle.template": ("Template", "load_template"),
+    "subject.zoo": ("SubjectModel", "resolve_model"),
 }
 _WHERE = {name: module for module, names in _LAZY.items() for name in names}
 
@@ -53,6 +58,6 @@ def __dir__():
 
 __all__ = ["Params", "Photo", "load_photo", "photo_from_array", "Edges", "detect_edges",
            "Drawing", "trace", "Line", "Puzzle", "make", "check_make_options", "params_from",
-           "make_puzzle", "Template", "load_template",
+           "make_puzzle", "Template", "load_template", "SubjectModel", "resolve_model",
            "save_pdf", "save_svg", "save_png", "result_json", "save_json",
            "DotpuzzleError", "InputError", "UsageError", "__version__"]

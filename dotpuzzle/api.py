@@ -28,15 +28,17 @@ from .options import (JUMPS, ORIENTATIONS, PAGES, _check_pair, _check_point, _ch
                       check_make_options, params_from, subject_spec)
 from .params import Params
 from .puzzle.compose import (LINE_PER_DOT, _carrying, _fits, _line_stats, _outgrown,
-                             _puzzle_line, _whole_photo, subject_drawing)
+                             _puzzle_line, _whole_photo, printed_subject, subject_drawing)
 from .results import edges_json, result_json, save_json, subject_json
+from .subject.zoo import resolve_model, shipped_model
 from .walk.path import find_path
 from .timing import Timings
 
 __all__ = ["Drawing", "JUMPS", "LINE_PER_DOT", "ORIENTATIONS", "PAGES",
-           "check_level", "check_make_options", "default_title", "draw", "edges", "edges_json",
-           "make", "make_puzzle", "params_from", "photo_subject", "puzzle_edges", "result_json",
-           "save_json", "subject_drawing", "subject_json", "subject_spec", "trace"]
+           "check_level", "check_make_options", "check_subject", "default_title", "draw", "edges",
+           "edges_json", "make", "make_puzzle", "model_for", "params_from", "photo_subject",
+           "puzzle_edges", "result_json", "save_json", "subject_drawing", "subject_json",
+           "subject_spec", "trace", "warm_subject_model"]
 
 
 def trace(photo, params: Params = Params(), start=None, end=None, work_size: int = 1024,
@@ -165,7 +167,9 @@ def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = N
     ----------
     drawing : Drawing
     level : int, optional
-        Detail level; default the template's, else 2.
+        Detail level; default the template's, else 2. With a subject, how much of its inner
+        detail is drawn: at the top level as many inner contours as the dots can draw, at 1
+        the outline and the most significant ones.
     dots, difficulty : optional
         The number of dots, or easy / medium / hard / expert; default the template's.
     template : Template or str, optional
@@ -212,7 +216,8 @@ def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = N
                            frame=drawing.frame if span is not None else None,
                            orientation=orientation, placement=drawing.params.dot_placement,
                            jumps=jumps, source_size=(ph.width, ph.height),
-                           details=source.details, fewest=fewest)
+                           details=source.details, fewest=fewest,
+                           subject_box=printed_subject(subj, drawing) if span is None else None)
         return replace(pz, stats={**pz.stats, **_line_stats(source, line)},
                        subject=subject_json(subj, ph))
 
@@ -245,35 +250,94 @@ def default_title(path) -> str:
     return " ".join(w[:1].upper() + w[1:] for w in stem.split())
 
 
-def photo_subject(photo: Photo, subject="auto"):
+def photo_subject(photo: Photo, subject="auto", model=None, method: str = "model"):
     """The subject of a photo (:func:`~dotpuzzle.subject.find.find_subject`) from a
-    ``subject`` option (see :func:`subject_spec`), at the working size."""
+    ``subject`` option (see :func:`subject_spec`), at the working size.
+
+    ``model``: the :class:`~dotpuzzle.subject.zoo.SubjectModel` of ``auto`` and a rectangle
+    (None: the shipped one); ``method``: ``model`` or ``saliency`` (the classical stage),
+    as ``Params.subject_method``."""
     from .subject.find import find_subject
     from .subject.mask import load_mask
 
     mode, value = subject_spec(subject)
+    how = dict(method=method, model=model)
     if mode == "rect":
-        (x0, y0), (x1, y1) = photo.to_work(value[:2]), photo.to_work(value[2:])
-        h, w = photo.image.shape[:2]
-        box = (max(0.0, x0), max(0.0, y0), min(float(w), x1), min(float(h), y1))
-        if box[2] - box[0] < 4 or box[3] - box[1] < 4:
-            raise UsageError(f"outside the photo ({photo.width}x{photo.height} pixels)",
-                             param="subject", value=",".join(f"{v:g}" for v in value))
-        return find_subject(photo.image, "rect", rect=box)
+        return find_subject(photo.image, "rect", rect=_subject_box(photo, value), **how)
     if mode == "mask" and isinstance(value, str):
         value = load_mask(value, photo.image.shape[:2])
-    return find_subject(photo.image, mode, mask=value)
+    return find_subject(photo.image, mode, mask=value, **how)
+
+
+def _subject_box(photo: Photo, value):
+    """A subject rectangle (photo pixels) as the working pixels it covers of the photo.
+
+    Raises
+    ------
+    UsageError
+        It covers less than 4 working pixels either way (``param="subject"``).
+    """
+    (x0, y0), (x1, y1) = photo.to_work(value[:2]), photo.to_work(value[2:])
+    h, w = photo.image.shape[:2]
+    box = (max(0.0, x0), max(0.0, y0), min(float(w), x1), min(float(h), y1))
+    if box[2] - box[0] < 4 or box[3] - box[1] < 4:
+        raise UsageError(f"outside the photo ({photo.width}x{photo.height} pixels)",
+                         param="subject", value=",".join(f"{v:g}" for v in value))
+    return box
+
+
+def check_subject(photo: Photo, subject="auto"):
+    """A ``subject`` option checked against the loaded photo, before any work: a rectangle
+    off the photo is refused, and a mask file is read (a bad one refused) into its array.
+
+    Returns
+    -------
+    The option to pass on: ``subject``, or the mask file's array at the working size.
+    """
+    from .subject.mask import load_mask
+    mode, value = subject_spec(subject)
+    if mode == "rect":
+        _subject_box(photo, value)
+    if mode == "mask" and isinstance(value, str):
+        return load_mask(value, photo.image.shape[:2])
+    return subject
+
+
+def model_for(spec=None, subject="auto"):
+    """The model a ``subject_model`` option names (:func:`~dotpuzzle.subject.zoo.resolve_model`),
+    downloaded if need be, when ``subject`` needs one (``auto``, a rectangle); else None.
+
+    Raises
+    ------
+    UsageError
+        ``param="subject_model"``: an unknown name, a bad file, a download that failed or
+        whose sha256 differs from the published one.
+    """
+    if subject_spec(subject)[0] not in ("auto", "rect"):
+        return None
+    return resolve_model(spec)
+
+
+def warm_subject_model(model=None):
+    """Load ``model``'s inference session now (None: the shipped model's), so that the first
+    photo of a batch or server worker does not wait for it: what the workers call as they
+    start. The session is the subject stage's (``dotpuzzle.subject.model.session``, one per
+    model file and process); without onnxruntime this does nothing."""
+    from .subject import model as stage
+    if stage.available():
+        stage.session(str((model or shipped_model()).path))
 
 
 def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int | None = None,
          dots: int | None = None, difficulty: str | None = None, template=None,
          title: str | None = None, page: str | None = None, orientation: str | None = None,
          start=None, end=None, seed: int = 0, subject="auto", jumps: str = "draw",
-         keep_filtered: bool = False):
+         subject_model=None, keep_filtered: bool = False):
     """A whole connect-the-dots puzzle from a photo: what ``dotpuzzle make`` does.
 
-    Every option is checked (:func:`check_make_options`) before the photo is read; then
-    :func:`trace`, :func:`photo_subject` and :func:`make_puzzle` do the work.
+    Every option is checked (:func:`check_make_options`) before the photo is read, and the
+    subject against the photo once it is loaded (:func:`check_subject`); then :func:`trace`,
+    :func:`photo_subject` and :func:`make_puzzle` do the work.
 
     Parameters
     ----------
@@ -301,6 +365,11 @@ def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int 
         the subject (photo pixels), a mask file or array.
     jumps : {'draw', 'lift'}
         Whether the solver draws the connections between contours or lifts the pencil.
+    subject_model : str or SubjectModel, optional
+        The model ``auto`` and a rectangle find the subject with (:func:`model_for`): a
+        known name (``u2netp``, ``isnet-general-use``; downloaded once into the user's cache,
+        before the photo is read), an ONNX file, or a
+        :class:`~dotpuzzle.subject.zoo.SubjectModel`; default the shipped model.
     keep_filtered : bool
         Keep the filtered images F_i (for debug pictures).
 
@@ -320,10 +389,17 @@ def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int 
     tpl = check_make_options(params=params, work_size=work_size, level=level, dots=dots,
                              difficulty=difficulty, template=template, title=title, page=page,
                              orientation=orientation, start=start, end=end, seed=seed,
-                             subject=subject, jumps=jumps)
+                             subject=subject, jumps=jumps, subject_model=subject_model)
+    model = model_for(subject_model, subject)       # downloaded before any edge work
     start, end = _floats(start), _floats(end)
-    drawing = _with_subject(trace(photo, params, start, end, work_size, keep_filtered),
-                            subject)
+    t = Timings()
+    if not isinstance(photo, Photo):
+        with t("load"):
+            photo = load_photo(photo, work_size)
+    subject = check_subject(photo, subject)       # refused now, not after the trace
+    drawing = trace(photo, params, start, end, work_size, keep_filtered)
+    drawing = _with_subject(replace(drawing, timings={**t, **drawing.timings}), subject,
+                            model)
     puzzle = make_puzzle(drawing, level, dots, difficulty, tpl, title, page, seed,
                          orientation=orientation, subject=drawing.subject, jumps=jumps)
     if puzzle.subject.get("fallback") and not drawing.subject.fallback:
@@ -337,10 +413,11 @@ def _floats(xy):
     return None if xy is None else tuple(float(v) for v in xy)
 
 
-def _with_subject(drawing: Drawing, subject) -> Drawing:
+def _with_subject(drawing: Drawing, subject, model=None) -> Drawing:
     """The drawing with its photo's subject found (timed as ``subject``)."""
     t = Timings()
     with t("subject"):
-        found = photo_subject(drawing.photo, subject)
+        found = photo_subject(drawing.photo, subject, model,
+                              method=drawing.params.subject_method)
     drawing.timings.update(t)
     return replace(drawing, subject=found)

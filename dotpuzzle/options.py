@@ -12,6 +12,7 @@ import numpy as np
 from .drawing.traced import check_level
 from .errors import UsageError
 from .params import Params
+from .subject.zoo import check_model
 
 
 PAGES = ("a4", "letter")
@@ -109,8 +110,9 @@ def _choice(name, value, choices):
 def check_make_options(*, params: Params = Params(), work_size: int = 1024, level=None,
                        dots=None, difficulty=None, template=None, title=None, page=None,
                        orientation=None, start=None, end=None, seed=0, subject="auto",
-                       jumps="draw"):
-    """Check every option of :func:`make` before any work (cheap: no photo is read).
+                       jumps="draw", subject_model=None):
+    """Check every option of :func:`make` before any work (cheap: no photo is read, no model
+    downloaded; a model file is loaded once to check it).
 
     Parameters
     ----------
@@ -157,6 +159,7 @@ def check_make_options(*, params: Params = Params(), work_size: int = 1024, leve
     _whole("seed", seed, 0)
     subject_spec(subject)
     _choice("jumps", jumps, JUMPS)
+    check_model(subject_model)
     return tpl
 
 

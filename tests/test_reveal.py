@@ -56,11 +56,15 @@ def test_exactly_k_dots_on_the_subject(photo, difficulty, k):
     # every dot lies on the picture's contours: none on the texture around it
     assert off_shape(to_photo(pz, pz.dots)).max() <= 6
     assert pz.stats["fidelity_p95_mm"] <= (4.0 if difficulty == "easy" else 2.0)
-    # the photo's whole frame lies on the page (the contract's picture_mm), the line in it
+    # the page prints the subject's part of the photo (the contract's picture_mm may reach
+    # past the page, and here does: the disc is half the photo's width, so its frame is twice
+    # the page's drawing area across); the line lies in the photo and in the drawing area
     x0, y0, x1, y1 = pz.picture_mm
     pw, ph = pz.layout.size_mm
-    assert 0 <= x0 < x1 <= pw and 0 <= y0 < y1 <= ph
+    assert x0 < 0 < pw < x1
     assert np.all(pz.path_mm >= [x0, y0]) and np.all(pz.path_mm <= [x1, y1])
+    a0, b0, a1, b1 = pz.layout.picture
+    assert np.all(pz.path_mm >= [a0, b0]) and np.all(pz.path_mm <= [a1, b1])
 
 
 def test_the_eye_comes_with_enough_dots_and_jumps_lift(photo):
@@ -84,8 +88,8 @@ def test_the_eye_comes_with_enough_dots_and_jumps_lift(photo):
 def test_all_is_the_whole_photo_and_json_says_so(photo):
     d, pz = make(photo, dots=40, work_size=0, subject="all")
     js = result_json(d, puzzle=pz)
-    assert js["subject"] == {"mode": "all", "bbox": [0, 0, W, H], "area_share": 1.0,
-                             "fallback": False}
+    assert js["subject"] == {"mode": "all", "method": "all", "bbox": [0, 0, W, H],
+                             "area_share": 1.0, "fallback": False}
     assert pz.n_dots == 40
     assert len(js["page"]["picture_mm"]) == 4
 
@@ -179,7 +183,9 @@ def test_expert_takes_fewer_dots_in_its_range_where_the_numbers_do_not_fit():
     from dotpuzzle.puzzle.layout import fewest_dots
     assert fewest_dots("expert") == 300 and fewest_dots("easy") == 20
     assert fewest_dots(None, 120) == 120                       # asked for: exactly that
-    d, pz = make(SAMPLES / "motorcycle.jpg", difficulty="expert")
+    # the classical stage's subject (the model's motorcycle carries its 450 dots clear)
+    d, pz = make(SAMPLES / "motorcycle.jpg", difficulty="expert",
+                 params=dp.Params(subject_method="saliency"))
     st = result_json(d, puzzle=pz)["stats"]
     # at 450 dots 12 numbers of the motorcycle's lie on the line even at 7 pt: fewer dots
     assert st["dots_asked"] == 450 and 300 <= pz.n_dots < 450

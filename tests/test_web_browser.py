@@ -193,7 +193,7 @@ def test_photo_to_pdf_in_a_browser(server, browser, tmp_path):
     bad.write_bytes(b"this is not a photo")
     cut = tmp_path / "cut.jpg"                         # the browser shows a part, the server
     cut.write_bytes(photo.read_bytes()[:3000])         # refuses it: the photo is put back
-    for f, words in ((bad, "notes.jpg: not a photo this page can read"),
+    for f, words in ((bad, "notes.jpg: not an image file dotpuzzle can read"),
                      (cut, "cut.jpg: ")):
         d.execute_script("document.getElementById('err-photo').textContent = '';")
         d.find_element(By.ID, "photo").send_keys(str(f))

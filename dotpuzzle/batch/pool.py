@@ -18,7 +18,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from ..errors import DotpuzzleError, InputError
-from .jobs import LEVEL_DIFFICULTY, Job, Outcome
+from .jobs import LEVEL_DIFFICULTY, Job, Outcome, job_model
 
 
 def _is_done(outdir, name, key):
@@ -71,25 +71,30 @@ def _load(job: Job, data: bytes):
         return replace(load_photo(f, job.work_size), path=job.photo)
 
 
-def _subject(job: Job, photo, mask):
-    """The job's subject; a mask file's ``mask`` bytes were read by the caller."""
+def _subject(job: Job, photo, mask, model=None, method="model"):
+    """The job's subject; a mask file's ``mask`` bytes were read by the caller, its ``model``
+    resolved by the caller (None: the shipped one); ``method`` as ``Params.subject_method``."""
     from .. import api
+    if model is not None and not os.path.isfile(model.path):
+        model = job_model(job)          # a worker on another machine (Dask): its own cache
     if mask is None:
-        return api.photo_subject(photo, job.subject)
+        return api.photo_subject(photo, job.subject, model, method=method)
     with _as_file(mask, job.subject) as f:
         return api.photo_subject(photo, f)
 
 
-def _puzzle_files(job: Job, data: bytes, key, template, mask=None):
+def _puzzle_files(job: Job, data: bytes, key, template, mask=None, model=None):
     """Trace the job's photo once: (outcome, PDF bytes, sidecar text) of each puzzle."""
     from .. import api
     from ..puzzle.layout import puzzle_to_dict
     from ..puzzle.page import pdf_bytes
 
     params = api.params_from(job.sets, job.levels)
-    drawing = api.trace(_load(job, data), params, job.start, job.end, job.work_size)
+    photo = _load(job, data)
+    # a bad box or mask: refused before the trace
+    subject = _subject(job, photo, mask, model, params.subject_method)
+    drawing = api.trace(photo, params, job.start, job.end, job.work_size)
     plans, span = _plans(job, drawing, template)
-    subject = _subject(job, drawing.photo, mask)
     files = []
     for name, level, difficulty, title in plans:
         puzzle = api.make_puzzle(drawing, level, job.dots, difficulty, template, title,
@@ -105,7 +110,8 @@ def _puzzle_files(job: Job, data: bytes, key, template, mask=None):
     return files
 
 
-def make_files(job: Job, data: bytes, key: str, template, mask: bytes | None = None) -> list:
+def make_files(job: Job, data: bytes, key: str, template, mask: bytes | None = None,
+               model=None) -> list:
     """Make a job's puzzles from its photo's bytes (in a worker); never raises for a bad photo.
 
     With ``all_levels`` one drawing gives a puzzle at every detail level, all over the same
@@ -122,6 +128,9 @@ def make_files(job: Job, data: bytes, key: str, template, mask: bytes | None = N
         The job's template, loaded by the caller (a template file may be the caller's only).
     mask : bytes, optional
         The bytes of the job's subject mask file, when its ``subject`` is one.
+    model : SubjectModel, optional
+        The job's model, resolved by the caller (:func:`~.jobs.job_model`); None: the
+        shipped one. A worker where its file is not (another machine) resolves it there.
 
     Returns
     -------
@@ -130,7 +139,7 @@ def make_files(job: Job, data: bytes, key: str, template, mask: bytes | None = N
     """
     t0 = time.perf_counter()
     try:
-        files = _puzzle_files(job, data, key, template, mask)
+        files = _puzzle_files(job, data, key, template, mask, model)
         for o, _, _ in files:
             o.seconds = (time.perf_counter() - t0) / len(files)
         return files
@@ -158,12 +167,13 @@ def _task(job: Job, outdir, force):
     try:
         template = load_template(job.template)
         mask = _mask_bytes(job.subject)
+        model = job_model(job)                         # resolved once, before the pool
         data = Path(job.photo).read_bytes()            # read now, not up front
     except DotpuzzleError as e:
         return _failed(job, str(e)), None
     except OSError as e:
         return _failed(job, _unreadable(job.photo, e)), None
-    return None, (job, data, key, template, mask)
+    return None, (job, data, key, template, mask, model)
 
 
 def _mask_bytes(subject):
@@ -299,7 +309,7 @@ def _pool_context():
     return multiprocessing.get_context("forkserver" if started else None)
 
 
-def run_jobs(jobs, outdir, jobs_n=None, force=False, progress=None):
+def run_jobs(jobs, outdir, jobs_n=None, force=False, progress=None, models=()):
     """Make every job, ``jobs_n`` processes at a time (default: one per CPU).
 
     Parameters
@@ -312,6 +322,9 @@ def run_jobs(jobs, outdir, jobs_n=None, force=False, progress=None):
         Redo puzzles already made.
     progress : callable, optional
         ``progress(outcome, done, total)`` as each puzzle is made, skipped or fails.
+    models : tuple of SubjectModel
+        The models the jobs use (:func:`~.run.fetch_models`): each worker loads their
+        sessions once, as it starts.
 
     Returns
     -------
@@ -328,7 +341,44 @@ def run_jobs(jobs, outdir, jobs_n=None, force=False, progress=None):
             outcomes.append(make_one(job, outdir, force))
             done(outcomes[-1])
     else:
-        with ProcessPoolExecutor(max_workers=min(n, len(jobs)),
-                                 mp_context=_pool_context()) as pool:
-            outcomes = run_on(pool, jobs, outdir, force, done, window=2 * n)
+        outcomes = _on_processes(jobs, outdir, min(n, len(jobs)), force, done, models)
     return [o for outs in outcomes for o in outs]
+
+
+def _deaf():
+    """A worker's start: Ctrl-C is its caller's to act on. The engine's compiled kernels run
+    inside ctypes callbacks, which swallow a KeyboardInterrupt: the job went on for
+    minutes while its caller waited for it."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def warm_worker(models=()):
+    """A worker's start: deaf to Ctrl-C (:func:`_deaf`), the models' sessions loaded once,
+    before its first job."""
+    from .. import api
+    _deaf()
+    for m in models:
+        api.warm_subject_model(m)
+
+
+def _on_processes(jobs, outdir, n, force, done, models=()):
+    """:func:`run_on` on ``n`` worker processes; on Ctrl-C (any exception) the workers are
+    stopped at once, not waited for: every file written so far is whole (they are written
+    here, atomically), and nothing more is made."""
+    import multiprocessing
+    before = set(multiprocessing.active_children())
+    pool = ProcessPoolExecutor(max_workers=n, mp_context=_pool_context(),
+                               initializer=warm_worker, initargs=(tuple(models),))
+    try:
+        outcomes = run_on(pool, jobs, outdir, force, done, window=2 * n)
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        workers = set(multiprocessing.active_children()) - before
+        for p in workers:
+            p.terminate()
+        for p in workers:
+            p.join(5)
+        raise
+    pool.shutdown()
+    return outcomes

@@ -2,8 +2,9 @@
 
 Each worker is a process of its own that reads one job at a time from a pipe and answers with
 its result. The pool admits at most ``workers + queue`` requests at once: one more is refused
-at the door (:class:`Busy`, answered 503 with Retry-After) before its upload is read, so the
-server never holds an unbounded backlog. A job that runs longer than ``timeout`` seconds is
+(:class:`Busy`, answered 503 with Retry-After), so the server never holds an unbounded
+backlog. A request asks for its place once its upload is in (read with a time limit), so a
+slow client holds none while it sends. A job that runs longer than ``timeout`` seconds is
 stopped by killing its worker, which is then replaced by a fresh one (:class:`Timeout`); a
 worker that dies on its own (memory, a signal) is replaced too (:class:`WorkerLost`).
 
@@ -69,14 +70,15 @@ def default_workers() -> int:
     return max(1, min(MAX_WORKERS, n))
 
 
-def _worker_main(conn, warm: bool):
-    """A worker's loop: ``(name, args, kwargs)`` in, ``("ok", result)`` or an error out."""
+def _worker_main(conn, warm: bool, models=()):
+    """A worker's loop: ``(name, args, kwargs)`` in, ``("ok", result)`` or an error out;
+    warm: the engine and the ``models``' sessions loaded before the first job."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)     # the server stops its workers itself
     from ..errors import DotpuzzleError, InputError
     from . import work
     if warm:
         with contextlib.suppress(Exception):
-            work.warm_up()
+            work.warm_up(models)
     while True:
         try:
             if not conn.poll(60):
@@ -105,9 +107,9 @@ def _worker_main(conn, warm: bool):
 
 
 class _Worker:
-    def __init__(self, ctx, warm):
+    def __init__(self, ctx, warm, models=()):
         self.conn, child = ctx.Pipe()
-        self.proc = ctx.Process(target=_worker_main, args=(child, warm), daemon=True,
+        self.proc = ctx.Process(target=_worker_main, args=(child, warm, models), daemon=True,
                                 name="dotpuzzle-worker")
         self.proc.start()
         child.close()
@@ -167,14 +169,17 @@ class Pool:
         Seconds one job may run before its worker is stopped and replaced.
     warm : bool
         Warm each worker's kernels on a tiny picture before its first job.
+    models : tuple of SubjectModel
+        The models besides the shipped one whose sessions each worker loads as it warms.
     """
 
     def __init__(self, workers: int | None = None, queue: int | None = None,
-                 timeout: float = 60.0, warm: bool = True):
+                 timeout: float = 60.0, warm: bool = True, models=()):
         self.size = max(1, int(workers or default_workers()))
         self.queue = 2 * self.size if queue is None else max(0, int(queue))
         self.timeout = float(timeout)
         self.warm = warm
+        self.models = tuple(models)
         self.replaced = 0
         self._admitted = 0
         self._workers: list[_Worker] = []
@@ -191,7 +196,8 @@ class Pool:
         self._threads = ThreadPoolExecutor(self.size + 1, thread_name_prefix="dotpuzzle-pool")
         self._idle = asyncio.LifoQueue()     # the worker used last: its caches are warm
         workers = await loop.run_in_executor(
-            self._threads, lambda: [_Worker(self._ctx, self.warm) for _ in range(self.size)])
+            self._threads,
+            lambda: [_Worker(self._ctx, self.warm, self.models) for _ in range(self.size)])
         self._workers = workers
         for w in workers:
             self._idle.put_nowait(w)
@@ -287,7 +293,7 @@ class Pool:
 
         def swap():
             w.stop(kill=True)
-            return _Worker(self._ctx, self.warm)
+            return _Worker(self._ctx, self.warm, self.models)
         new = await loop.run_in_executor(self._threads, swap)
         self._workers = [new if x is w else x for x in self._workers]
         self.replaced += 1

@@ -7,13 +7,14 @@ Importing this module loads the engine (the pool's fork server preloads it).
 """
 from __future__ import annotations
 
+import contextlib
 import pickle
 import time
 from pathlib import Path
 
 from .. import api
 from ..errors import InputError
-from ..image.load import load_photo
+from ..image.load import UNREADABLE, load_photo
 from ..puzzle.page import pdf_bytes, png_bytes
 from . import options as _options
 from .options import say  # noqa: F401 - the pool's workers report errors with it
@@ -43,19 +44,33 @@ def _named(e: InputError, path, name) -> InputError:
 
 
 def refusal(path, name, e: InputError) -> InputError:
-    """Why a photo was refused, in the client's words: HEIC said plainly, and no library
-    named (the loader's "not an image Pillow can read", "cannot decode image (...)")."""
-    if "Pillow can read" in e.message and is_heif(path):
+    """Why a photo was refused, in the client's words: HEIC said plainly, and a damaged
+    one without the decoder's own words (the loader's "cannot decode image (...)")."""
+    if UNREADABLE in e.message and is_heif(path):
         return InputError(f"{name}: this is a HEIC photo (an iPhone's own format), which "
                           "cannot be read here; save it as JPEG (on the iPhone: Settings, "
                           "Camera, Formats, Most Compatible) and try again")
-    if "Pillow can read" in e.message:
-        return InputError(f"{name}: not a photo this page can read; choose a JPEG, PNG, "
-                          "WebP, TIFF, BMP or GIF file")
     if "cannot decode image" in e.message:
         return InputError(f"{name}: the photo is damaged or cut short; save it again or "
                           "choose another")
     return _named(e, path, name)
+
+
+@contextlib.contextmanager
+def mask_named(mask, mask_name):
+    """An error about the uploaded mask in the client's words: its own file name, not the
+    server's path, in plain words, and for the form's field ``mask``."""
+    try:
+        yield
+    except InputError as e:
+        if not mask or str(mask) not in e.message:
+            raise
+        name = mask_name or "the mask"
+        why = e.message.replace(f"{mask}: ", "", 1).replace(str(mask), name)
+        if why.startswith("not a readable mask image"):
+            why = "not a picture that can be read (send the mask as PNG or JPEG, white " \
+                  "where the subject is)"
+        raise InputError(why, param="mask", value=name) from None
 
 
 def load(path, name, work_size):
@@ -85,7 +100,7 @@ def _make(path, name, opts, work_size, mask=None):
 #: takes others (a newer engine), previews are made by make itself, uncached.
 _CACHED_MAKE = {"photo", "params", "work_size", "level", "dots", "difficulty", "template",
                 "title", "page", "orientation", "start", "end", "seed", "subject", "jumps",
-                "keep_filtered"}
+                "subject_model", "keep_filtered"}
 _DRAWINGS: dict = {}        # the last photos this worker traced: key -> (Drawing, subjects, t)
 _KEEP = 2
 #: Seconds a worker keeps a photo's drawing for the next preview of it (in memory only).
@@ -120,6 +135,7 @@ def _traced(path, name, work_size, kw):
         t0 = time.perf_counter()
         photo = load(path, name, work_size)
         t_load = time.perf_counter() - t0
+        api.check_subject(photo, kw.get("subject", "auto"))   # refused before the trace
         try:
             drawing = api.trace(photo, kw["params"], _floats(kw["start"]), _floats(kw["end"]),
                                 work_size)
@@ -171,16 +187,16 @@ def _found(drawing, subjects, opts, kw, mask, found):
         subjects.setdefault(skey, pickle.loads(found))
     if skey not in subjects:
         t0 = time.perf_counter()
-        subjects[skey] = _photo_subject(drawing.photo, subject, model)
+        subjects[skey] = _photo_subject(drawing.photo, subject, model,
+                                        drawing.params.subject_method)
         drawing.timings["subject"] = time.perf_counter() - t0
     return subjects[skey]
 
 
-def _photo_subject(photo, subject, model=None):
-    """api.photo_subject with the options' subject model, when they name one."""
-    if model is None:
-        return api.photo_subject(photo, subject)
-    return api.photo_subject(photo, subject, api.model_for(model, subject))
+def _photo_subject(photo, subject, model=None, method="model"):
+    """api.photo_subject as api.make calls it: the options' subject model (None: the
+    shipped one) and the parameters' subject method."""
+    return api.photo_subject(photo, subject, api.model_for(model, subject), method=method)
 
 
 def _summary(out, pz) -> dict:
@@ -207,7 +223,8 @@ def made(path, name, opts, work_size, mask=None, found=None, dpi=PREVIEW_DPI, ma
     resolutions: :func:`render`) and the subject found (for the next options' jobs)."""
     t0, c0 = time.perf_counter(), time.process_time()
     given = found is not None
-    drawing, pz, found = _preview_make(path, name, opts, work_size, mask, found)
+    with mask_named(mask, mask_name):
+        drawing, pz, found = _preview_make(path, name, opts, work_size, mask, found)
     t1 = time.perf_counter()
     pdf = pdf_bytes(pz)
     drawing.timings["pdf"] = time.perf_counter() - t1
@@ -227,9 +244,10 @@ def render(pz: bytes, page=1, dpi=PNG_DPI) -> bytes:
     return png_bytes(pickle.loads(pz), dpi, key=page == 2)
 
 
-def puzzle(path, name, opts, work_size, fmt="pdf", page=1, mask=None):
+def puzzle(path, name, opts, work_size, fmt="pdf", page=1, mask=None, mask_name=None):
     """One puzzle: PDF bytes (the CLI's), its ``--json`` dict, or a page as PNG bytes."""
-    drawing, pz = _make(path, name, opts, work_size, mask)
+    with mask_named(mask, mask_name):
+        drawing, pz = _make(path, name, opts, work_size, mask)
     if fmt == "png":
         return png_bytes(pz, PNG_DPI, key=page == 2)
     t0 = time.perf_counter()
@@ -240,9 +258,9 @@ def puzzle(path, name, opts, work_size, fmt="pdf", page=1, mask=None):
     return data
 
 
-def preview(path, name, opts, work_size, mask=None, dpi=PREVIEW_DPI):
+def preview(path, name, opts, work_size, mask=None, dpi=PREVIEW_DPI, mask_name=None):
     """Both pages as PNG and what the page shows beside them."""
-    out = made(path, name, opts, work_size, mask, dpi=dpi)
+    out = made(path, name, opts, work_size, mask, dpi=dpi, mask_name=mask_name)
     return out["summary"], (out["pages"][(1, dpi)], out["pages"][(2, dpi)])
 
 
@@ -255,8 +273,10 @@ def subject(path, name, opts, work_size, mask=None, found=None, mask_name=None):
     photo = load(path, name, work_size)
     if found is None:
         kw = _options.make_kwargs(opts, mask)
-        found = pickle.dumps(_photo_subject(photo, kw.get("subject", "auto"),
-                                            kw.get("subject_model")))
+        with mask_named(mask, mask_name):
+            found = pickle.dumps(_photo_subject(photo, kw.get("subject", "auto"),
+                                                kw.get("subject_model"),
+                                                kw["params"].subject_method))
     subj = pickle.loads(found)
     out = {"source": {"width": photo.width, "height": photo.height},
            "subject": api.subject_json(subj, photo), "outline": outline(subj.mask, photo)}
@@ -292,7 +312,8 @@ def _batch_job(path, name, opts, work_size, key, all_levels=False):
     import dataclasses
     m = opts.make
     # subject and jumps as batch takes them, once its jobs do
-    extra = {k: v for k, v in (("subject", opts.subject), ("jumps", opts.jumps))
+    extra = {k: v for k, v in (("subject", opts.subject), ("jumps", opts.jumps),
+                               ("subject_model", _options.model_of(opts)))
              if v is not None and k in {f.name for f in dataclasses.fields(Job)}}
     return Job(**extra, photo=str(path), name=key, title=m["title"] or api.default_title(name),
                level=m["level"], difficulty=m["difficulty"], dots=m["dots"],
@@ -364,8 +385,9 @@ def _set_from_drawing(path, name, opts, work_size, kw, job, title, cover, found)
     return book_bytes(puzzles, title, cover)[0]
 
 
-def warm_up():
-    """Run the engine once on a tiny drawing: loads the compiled kernels and the fonts."""
+def warm_up(models=()):
+    """Run the engine once on a tiny drawing: loads the compiled kernels and the fonts, and
+    the sessions of the shipped model and of ``models`` (the server's)."""
     import numpy as np
     from ..image.load import photo_from_array
     img = np.full((96, 96), 0.9, np.float32)
@@ -376,6 +398,8 @@ def warm_up():
     _, pz = api.make(photo, work_size=0, dots=10)
     pdf_bytes(pz)
     png_bytes(pz, 20)
+    for m in (None, *models):
+        api.warm_subject_model(m)
 
 
 def sleep(seconds: float):
