@@ -169,7 +169,7 @@ def subject_drawing(drawing: Drawing, subject, k: int, level: int, template, pag
     draws are kept short; with ``jumps="lift"`` an inner contour may lie anywhere. The
     whole photo's contours are a group grown to ``line_per_dot`` dot spacings a dot
     (default :data:`LINE_PER_DOT`; 0: no group, its contours by rank alone)."""
-    from .layout import dot_spacing, picture_scale
+    from .layout import SUBJECT_MARGIN, dot_spacing, picture_scale
     from ..subject.contours import subject_contours
 
     params, ph = drawing.params, drawing.photo
@@ -177,7 +177,10 @@ def subject_drawing(drawing: Drawing, subject, k: int, level: int, template, pag
         h, w = drawing.edges.shape
         subject = _whole_photo(h, w)
     x0, y0, x1, y1 = subject.bbox
-    mm_per_px = picture_scale(template, (x1 - x0, y1 - y0), page, orientation)
+    w, h = x1 - x0, y1 - y0
+    if not subject.mask.all():      # the page prints its box with a margin (printed_box)
+        w, h = w + 2 * SUBJECT_MARGIN * max(w, h), h + 2 * SUBJECT_MARGIN * max(w, h)
+    mm_per_px = picture_scale(template, (w, h), page, orientation)
     chosen, details = subject_contours(drawing.edges, subject.mask, k,
                                        params.detail_tolerance_mm / mm_per_px, level,
                                        snap_px=params.outline_snap,
