@@ -18,13 +18,14 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("starlette", reason="the web extra is not installed: pip install '.[web]'")
-pytest.importorskip("python_multipart", reason="the web extra is not installed")
+pytest.importorskip("starlette", reason="the web page's dependencies are not installed")
+pytest.importorskip("python_multipart", reason="the web page's dependencies are not installed")
 with warnings.catch_warnings():
     warnings.simplefilter("ignore")        # starlette's notice that it prefers httpx2
     from starlette.testclient import TestClient
 
 from dotpuzzle.cli.main import main as cli                      # noqa: E402
+from dotpuzzle.image.load import UNREADABLE                     # noqa: E402
 from dotpuzzle.web import create_app                            # noqa: E402
 from dotpuzzle.web.pool import Busy, ClientGone, Pool, Timeout, WorkerLost  # noqa: E402
 from dotpuzzle.web.upload import UploadError, read_form         # noqa: E402
@@ -248,6 +249,18 @@ def test_preview_gives_both_pages(client, photos):
     assert sizes[0] == sizes[1] and min(sizes[0]) > 300
 
 
+def test_the_previews_detail_is_the_level_asked_or_the_templates(photos, monkeypatch):
+    """What the page says beside the preview ("... at detail level D") is the level the
+    puzzle of the subject was drawn at: the one asked, else the template's."""
+    from dotpuzzle.web import options, work
+    monkeypatch.setattr(work, "_DRAWINGS", {})
+    path = str(photos / "chelsea.jpg")
+    for form, want in (({}, 2), ({"level": "1"}, 1), ({"template": "adult"}, 3)):
+        out, _ = work.preview(path, "chelsea.jpg", options.parse(dict(form, difficulty="easy")),
+                              WORK)
+        assert out["level"] == want, form
+
+
 def test_previews_of_one_photo_trace_it_once(photos, monkeypatch):
     """A preview after a change of layout options reuses the worker's drawing of the photo,
     and gives the pages a fresh run gives."""
@@ -295,7 +308,7 @@ def test_book_with_progress_equals_batch_book(client, photos, tmp_path):
     assert [(e["done"], e["total"]) for e in events] == [(0, 3), (1, 3), (2, 3), (3, 3), (3, 3)]
     assert [e.get("ok") for e in events[1:4]] == [True, False, True]
     assert events[-1]["skipped"] == [{"name": "notes.txt",
-                                      "error": "notes.txt: not an image Pillow can read"}]
+                                      "error": "notes.txt: " + UNREADABLE}]
     run_cli("batch", photos / "chelsea.jpg", photos / "motorcycle.jpg", "-o", tmp_path / "out",
             "--book", tmp_path / "book.pdf", "--difficulty", "easy", "--jobs", "1")
     book = base64.b64decode(events[-1]["pdf"])
@@ -538,17 +551,21 @@ def test_serve_warns_off_loopback(monkeypatch, capsys):
 
 
 def test_serve_command(monkeypatch, capsys):
-    """``dotpuzzle serve`` passes its options on; without the extra, one line and status 2."""
+    """``dotpuzzle serve`` passes its options on; without its parts, one line and status 2."""
     import dotpuzzle.web as web
     calls = []
     monkeypatch.setattr(web, "serve", lambda *a, **k: calls.append((a, k)) or 0)
     assert cli(["serve", "--host", "0.0.0.0", "--port", "8123", "--workers", "2",
                 "--work-size", "512", "--set", "alpha=5"]) == 0
-    assert calls == [(("0.0.0.0", 8123, 2), {"work_size": 512, "sets": ("alpha=5",), "paper": False})]
+    assert calls == [(("0.0.0.0", 8123, 2), {"work_size": 512, "sets": ("alpha=5",), "paper": False,
+                                             "subject_model": None})]
+    assert cli(["serve", "--subject-model", "u2netp"]) == 0
+    assert calls[-1][1]["subject_model"] == "u2netp"
     monkeypatch.setattr(web, "missing", lambda: ["starlette"])
     assert cli(["serve"]) == 2
     assert capsys.readouterr().err == \
-        "dotpuzzle: the web page needs its extra: pip install 'dotpuzzle[web]'\n"
+        "dotpuzzle: this installation lacks the web page's parts: install dotpuzzle again " \
+        "(pip install dotpuzzle, or pip install . in its folder)\n"
 
 
 @pytest.mark.parametrize("argv,words", [
@@ -561,3 +578,230 @@ def test_serve_refuses_bad_options(capsys, argv, words):
     err = capsys.readouterr().err
     assert err.startswith("dotpuzzle: ") and words in err and err.count("\n") == 1, err
 
+
+
+# -- hostile clients: slow bodies, other sites, uploads left half-way -------------------------
+
+def _multipart(photo_bytes, name="a.jpg", boundary="b0undary"):
+    head = (f"--{boundary}\r\nContent-Disposition: form-data; name=\"photo\"; "
+            f"filename=\"{name}\"\r\nContent-Type: image/jpeg\r\n\r\n").encode()
+    return head + photo_bytes + f"\r\n--{boundary}--\r\n".encode(), boundary
+
+
+def _request_head(port, path, length, boundary, extra=""):
+    return (f"POST {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nContent-Length: {length}\r\n"
+            f"Content-Type: multipart/form-data; boundary={boundary}\r\n{extra}\r\n").encode()
+
+
+def _answer(sock, seconds=60):
+    """Status and JSON body of a raw socket's HTTP answer (its Content-Length read)."""
+    sock.settimeout(seconds)
+    data = b""
+    while b"\r\n\r\n" not in data:
+        chunk = sock.recv(65536)
+        assert chunk, f"the connection closed without an answer: {data!r}"
+        data += chunk
+    head, _, body = data.partition(b"\r\n\r\n")
+    length = int(re.search(rb"(?i)content-length: *(\d+)", head).group(1))
+    while len(body) < length:
+        body += sock.recv(65536)
+    return int(head.split()[1]), json.loads(body)
+
+
+@pytest.fixture
+def live(tmp_path):
+    """A real server on loopback (uvicorn in a thread): one worker, no queue, bodies limited
+    to 4 s."""
+    import socket
+    import threading
+    import time
+    import uvicorn
+    sock = socket.socket()
+    sock.bind(("127.0.0.1", 0))
+    app = create_app(workers=1, queue=0, work_size=64, tmp_root=str(tmp_path), warm=False,
+                     body_seconds=4)
+    srv = uvicorn.Server(uvicorn.Config(app, log_level="warning", access_log=False))
+    th = threading.Thread(target=srv.run, kwargs={"sockets": [sock]}, daemon=True)
+    th.start()
+    t0 = time.time()
+    while not srv.started:
+        assert th.is_alive() and time.time() - t0 < 90, "the server did not start"
+        time.sleep(0.05)
+    yield app, sock.getsockname()[1]
+    srv.should_exit = True
+    th.join(30)
+    sock.close()
+
+
+def test_slow_uploads_hold_no_worker_and_are_cut_at_the_time_limit(live, photos):
+    """Three clients trickling a valid upload a byte at a time (more than workers + queue)
+    leave the pool free: a normal request is served meanwhile; each slow body is refused
+    (408, JSON) at its time limit."""
+    import contextlib
+    import socket
+    import threading
+    import time
+    import httpx
+    app, port = live
+    pool, ran = app.state.pool, []
+    real_run = pool.run
+
+    async def quick(name, *args, **kw):       # a worker's real job, without the engine's
+        ran.append(name)                      # first compile (a minute on a loaded machine)
+        return {"job": name, "slept": await real_run("sleep", 0)}
+    pool.run = quick
+    body, boundary = _multipart((photos / "chelsea.jpg").read_bytes())
+    slow = []
+    for _ in range(3):
+        s = socket.create_connection(("127.0.0.1", port))
+        s.sendall(_request_head(port, "/api/puzzle", len(body), boundary) + body[:200])
+        slow.append(s)
+    stop = threading.Event()
+
+    def trickle():
+        for i in range(200, len(body)):
+            if stop.wait(0.05):
+                return
+            for s in slow:
+                try:
+                    s.send(body[i:i + 1])
+                except OSError:
+                    pass
+    th = threading.Thread(target=trickle, daemon=True)
+    th.start()
+    time.sleep(0.5)                              # the slow requests have reached the app
+    t0 = time.time()
+    try:
+        r = httpx.post(f"http://127.0.0.1:{port}/api/puzzle?format=json", timeout=120,
+                       files={"photo": ("chelsea.jpg", (photos / "chelsea.jpg").read_bytes(),
+                                        "image/jpeg")}, data={"dots": "20"})
+        assert r.status_code == 200, r.text
+        assert r.json() == {"job": "puzzle", "slept": 0} and ran == ["puzzle"]
+        answers = [_answer(s) for s in slow]
+        for s in slow:                          # and the connection closed: not read on
+            with contextlib.suppress(ConnectionResetError):
+                assert s.recv(65536) == b""
+    finally:
+        stop.set()
+        th.join(5)
+        for s in slow:
+            s.close()
+    assert all(status == 408 for status, _ in answers), answers
+    assert all("longer than 4 s" in body["error"] and body["field"] == "photo"
+               for _, body in answers)
+    assert time.time() - t0 < 60 and app.state.reading == 0
+    assert list(Path(app.state.tmp_root).iterdir()) == []
+
+
+def test_a_client_that_leaves_mid_upload_is_one_log_line(live, photos, caplog, monkeypatch):
+    import socket
+    import time
+    app, port = live
+    weblog = logging.getLogger("dotpuzzle.web")     # as create_app leaves it (serve's own
+    monkeypatch.setattr(weblog, "handlers", [])       # handler, from a test before, aside)
+    monkeypatch.setattr(weblog, "propagate", True)
+    body, boundary = _multipart((photos / "chelsea.jpg").read_bytes())
+    with caplog.at_level(logging.INFO, logger="dotpuzzle.web"):
+        with socket.create_connection(("127.0.0.1", port)) as s:
+            s.sendall(_request_head(port, "/api/puzzle", len(body), boundary) +
+                      body[:len(body) // 2])
+            time.sleep(0.3)
+        t0 = time.time()
+        while time.time() - t0 < 30 and not any(r.name == "dotpuzzle.web"
+                                                for r in caplog.records):
+            time.sleep(0.05)
+    records = [r for r in caplog.records if r.name == "dotpuzzle.web"]
+    assert [r.levelno for r in records] == [logging.INFO], [r.getMessage() for r in records]
+    assert records[0].exc_info is None and "\n" not in records[0].getMessage()
+    line = json.loads(records[0].getMessage())
+    assert line["path"] == "/api/puzzle" and line["status"] == 499
+    assert list(Path(app.state.tmp_root).iterdir()) == []
+
+
+def test_bodies_read_at_once_are_bounded(client, photos):
+    from dotpuzzle.web.answers import MAX_READING
+    st = client.app.state
+    st.reading += MAX_READING
+    try:
+        r = post(client, "/api/puzzle", photos / "chelsea.jpg")
+        assert_error(r, 503, None, "too many uploads")
+        assert r.headers["retry-after"] == "5"
+        assert_error(client.post("/api/book", files={"photo": ("a.jpg", b"x")}), 503)
+    finally:
+        st.reading -= MAX_READING
+    assert st.reading == 0 and client.app.state.pool._admitted == 0
+
+
+def test_requests_from_another_site_are_refused(client, photos):
+    evil = {"origin": "http://evil.example"}
+    r = post(client, "/api/puzzle", photos / "chelsea.jpg", {"dots": "20"}, headers=evil)
+    assert_error(r, 403, None, "another web site")
+    for origin in ("null", "http://testserver:8080", "https://testserver", "http://[::1"):
+        assert_error(client.post("/api/preview", headers={"origin": origin}), 403)
+    assert_error(client.get("/api/options", headers=evil), 403)
+    # the page's own origin, and none at all (curl, scripts): served
+    own = {"origin": "http://testserver"}
+    assert_error(client.post("/api/puzzle?format=docx", headers=own, files={
+        "photo": ("a.jpg", b"x", "image/jpeg")}), 400, "format")
+    assert client.get("/api/options", headers={"origin": "http://TESTSERVER:80"}).status_code \
+        == 200
+    assert client.get("/api/options").status_code == 200
+
+
+def test_a_bad_mask_is_named_by_its_own_name(client, photos, tmp_root):
+    files = {"photo": ("chelsea.jpg", (photos / "chelsea.jpg").read_bytes(), "image/jpeg"),
+             "mask": ("rosie-mask.png", b"this is no picture", "image/png")}
+    for path in ("/api/puzzle", "/api/preview"):
+        r = client.post(path, files=files, data={"subject": "mask", "dots": "20"})
+        assert_error(r, 400, "mask", "rosie-mask.png")
+        text = r.json()["error"]
+        assert str(tmp_root) not in text and "upload-" not in text and "Error)" not in text, text
+        assert text.startswith("mask rosie-mask.png: not a picture that can be read")
+
+
+def test_serve_stopped_by_ctrl_c_leaves_nothing_in_tmpdir(tmp_path):
+    """``dotpuzzle serve`` until Ctrl-C: its request folder and the fork server's socket
+    folder (``pymp-*``) are gone from TMPDIR afterwards."""
+    import os
+    import signal
+    import socket
+    import subprocess
+    import sys
+    import time
+    import httpx
+    tmp = tmp_path / "tmpdir"
+    tmp.mkdir()
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    p = subprocess.Popen([sys.executable, "-c", "from dotpuzzle.cli.main import entry; entry()",
+                          "serve", "--port", str(port), "--workers", "1"],
+                         env=dict(os.environ, TMPDIR=str(tmp)), stderr=subprocess.PIPE,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        t0, up = time.time(), False
+        while not up and time.time() - t0 < 120 and p.poll() is None:
+            try:
+                up = httpx.get(f"http://127.0.0.1:{port}/healthz", timeout=2).text == "ok"
+            except httpx.HTTPError:
+                time.sleep(0.2)
+        assert up, "the server did not start"
+        assert any(f.name.startswith("pymp-") for f in tmp.iterdir())     # the fork server's
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=60)
+    finally:
+        p.kill()
+    assert p.returncode == 0, err
+    assert b"Traceback" not in err
+    assert list(tmp.iterdir()) == []
+
+
+def test_serve_binds_loopback_unless_told(monkeypatch):
+    import inspect
+    import dotpuzzle.web as web
+    from dotpuzzle.web import server
+    calls = []
+    monkeypatch.setattr(web, "serve", lambda *a, **k: calls.append(a) or 0)
+    assert cli(["serve"]) == 0
+    assert calls[0][:2] == ("127.0.0.1", 8000)
+    assert inspect.signature(server.serve).parameters["host"].default == "127.0.0.1"

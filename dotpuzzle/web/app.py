@@ -13,7 +13,9 @@ Routes::
                          a line of progress per photo, then the PDF (base64)
 
 Every error is JSON ``{"error": "...", "field": "..."}``: 400 a bad photo or option (``field``
-names the form field), 413 an upload over the cap, 503 every worker busy (Retry-After) or a
+names the form field), 403 a request from another site's page (its ``Origin`` not this
+server's), 408 an upload that took longer than its time limit, 413 an upload over the cap,
+503 every worker busy (Retry-After) or a
 job stopped at the time limit, 500 an internal error; never a traceback.
 """
 from __future__ import annotations
@@ -26,6 +28,7 @@ import shutil
 import tempfile
 import time
 from importlib import resources
+from urllib.parse import urlsplit
 
 from starlette.applications import Starlette
 from starlette.exceptions import HTTPException
@@ -37,7 +40,7 @@ from . import answers as ans
 from . import options as opt
 from .book import book
 from .pool import Pool
-from .upload import MAX_UPLOAD
+from .upload import BODY_SECONDS, MAX_UPLOAD
 
 log = logging.getLogger("dotpuzzle.web")
 
@@ -59,10 +62,12 @@ async def puzzle(request: Request):
     async def work(form, folder):
         fmt, page = ans.query(request)
         photo = ans.photo(form)
-        opts, mask = ans.parse(form, sets=request.app.state.sets)
+        opts, mask = ans.parse(form, sets=request.app.state.sets,
+                               model=request.app.state.subject_model)
         out = await request.app.state.pool.run(
             "puzzle", str(photo.path), photo.name, opts, request.app.state.work_size, fmt, page,
-            mask and str(mask.path), gone=request.is_disconnected)
+            mask and str(mask.path), mask_name=mask and mask.name,
+            gone=request.is_disconnected)
         if fmt == "json":
             return JSONResponse(out, headers={"cache-control": "no-store"})
         if fmt == "png":
@@ -75,10 +80,12 @@ async def preview(request: Request):
     """POST /api/preview: both pages as PNG data URLs, and the puzzle's summary."""
     async def work(form, folder):
         photo = ans.photo(form)
-        opts, mask = ans.parse(form, sets=request.app.state.sets)
+        opts, mask = ans.parse(form, sets=request.app.state.sets,
+                               model=request.app.state.subject_model)
         summary, pages = await request.app.state.pool.run(
             "preview", str(photo.path), photo.name, opts, request.app.state.work_size,
-            mask and str(mask.path), gone=request.is_disconnected)
+            mask and str(mask.path), mask_name=mask and mask.name,
+            gone=request.is_disconnected)
         for key, png in zip(("worksheet", "key"), pages):
             summary[key] = "data:image/png;base64," + base64.b64encode(png).decode()
         return JSONResponse(summary, headers={"cache-control": "no-store"})
@@ -89,7 +96,8 @@ async def puzzle_set(request: Request):
     """POST /api/set: one photo at every detail level, easy to hard, in one PDF."""
     async def work(form, folder):
         photo = ans.photo(form)
-        opts, mask = ans.parse(form, opt.FIELDS + opt.BOOK_FIELDS, request.app.state.sets)
+        opts, mask = ans.parse(form, opt.FIELDS + opt.BOOK_FIELDS, request.app.state.sets,
+                               request.app.state.subject_model)
         title, cover = ans.book_fields(form)
         data = await request.app.state.pool.run(
             "puzzle_set", str(photo.path), photo.name, opts, request.app.state.work_size,
@@ -106,6 +114,7 @@ async def api_options(request: Request):
     """GET /api/options: what the form offers, so the page never hard-codes it."""
     from ..puzzle.template import DIFFICULTY_DOTS, builtin_names, load_template
     from ..puzzle.layout import MAX_DOTS
+    from ..subject.zoo import shipped_model
     st = request.app.state
     templates = []
     for name in builtin_names():
@@ -120,6 +129,8 @@ async def api_options(request: Request):
         "orientations": ["auto", "portrait", "landscape"], "jumps": list(opt.JUMPS),
         "levels": 3, "max_upload": st.max_upload, "max_book_photos": ans.MAX_BOOK_PHOTOS,
         "engine_takes": {k: opt.engine_takes(k) for k in ("subject", "jumps")},
+        "subject_models": opt.models_here(st.subject_model),
+        "subject_model": (st.subject_model or shipped_model()).name,
         "workers": st.pool.size})
 
 
@@ -142,8 +153,35 @@ async def _http_error(request, exc: HTTPException):
 
 # -- the app -------------------------------------------------------------------------------
 
+_PORTS = {"http": 80, "https": 443, "ws": 80, "wss": 443}
+
+
+def _origin(url: str):
+    """``(scheme, host, port)`` of an origin or URL; None for ``null`` or one that is not."""
+    try:
+        u = urlsplit(url.strip().lower())
+        return (u.scheme, u.hostname, u.port or _PORTS.get(u.scheme)) if u.hostname else None
+    except ValueError:
+        return None
+
+
+def same_origin(scope) -> bool:
+    """Does the request come from this server's own page, or from no page at all?
+
+    A browser says which page sent a request in ``Origin`` (on every POST, same-origin ones
+    included); a request without one (curl, a script, the CLI) is no other site's. The
+    server's own origin is the scheme it was reached by and the Host the client asked for.
+    """
+    headers = dict(scope.get("headers") or [])
+    if b"origin" not in headers:
+        return True
+    own = _origin(f"{scope.get('scheme', 'http')}://{headers.get(b'host', b'').decode('latin-1')}")
+    return own is not None and _origin(headers[b"origin"].decode("latin-1")) == own
+
+
 class _LogAndHeaders:
-    """One structured log line per request, and the security headers on every answer."""
+    """One structured log line per request, the security headers on every answer, and the
+    guards: the Host a loopback server answers to, and requests from other sites refused."""
 
     def __init__(self, app, allowed_hosts=None):
         self.app = app
@@ -160,8 +198,13 @@ class _LogAndHeaders:
         if scope["type"] != "http":
             return await self.app(scope, receive, send)
         t0 = time.perf_counter()
-        app = self.app if self._host_ok(scope) else ans.error_response(
-            400, "this page answers only at the address it was started on (localhost)")
+        app = self.app
+        if not self._host_ok(scope):
+            app = ans.error_response(
+                400, "this page answers only at the address it was started on (localhost)")
+        elif not same_origin(scope):    # another site's page: it must not make us work
+            app = ans.error_response(403, "requests from another web site's page are refused: "
+                                          "use this server's own page")
         seen = {"status": 500, "size": 0, "upload": 0}
 
         async def recv():
@@ -186,7 +229,8 @@ class _LogAndHeaders:
 
 
 def create_app(workers=None, queue=None, timeout=60.0, work_size=1024, max_upload=MAX_UPLOAD,
-               tmp_root=None, allowed_hosts=None, warm=True, sets=(), paper=False) -> Starlette:
+               tmp_root=None, allowed_hosts=None, warm=True, sets=(), paper=False,
+               body_seconds=BODY_SECONDS, subject_model=None) -> Starlette:
     """The web app (start it with uvicorn, or :func:`dotpuzzle.web.serve`).
 
     Parameters
@@ -200,8 +244,15 @@ def create_app(workers=None, queue=None, timeout=60.0, work_size=1024, max_uploa
     paper : bool
         The paper's parameters and algorithms for every puzzle (``--paper``, docs/paper.md):
         :func:`dotpuzzle.params.paper_sets` go before ``sets``, which still win.
+    subject_model : str or SubjectModel, optional
+        The model every puzzle finds its subject with (``--subject-model``; default the
+        shipped one): resolved, and a known one downloaded, here, before the workers start
+        (each loads it as it starts); a request never downloads.
     max_upload : int
         Bytes one request may upload.
+    body_seconds : float
+        Seconds one request's body may take to arrive (408 past it). Bodies are read before
+        the pool is asked for a place, so a slow client holds no worker meanwhile.
     tmp_root : path, optional
         Where request folders go (default: a new folder under the system's temporary one,
         removed when the app stops).
@@ -210,9 +261,11 @@ def create_app(workers=None, queue=None, timeout=60.0, work_size=1024, max_uploa
     """
     from .. import api
     from ..params import paper_sets
+    from ..subject.zoo import resolve_model
     sets = (paper_sets() if paper else ()) + tuple(sets)
     api.params_from(sets)                    # a bad --set is refused before anything starts
-    pool = Pool(workers, queue, timeout, warm)
+    model = None if subject_model is None else resolve_model(subject_model)
+    pool = Pool(workers, queue, timeout, warm, models=() if model is None else (model,))
 
     @contextlib.asynccontextmanager
     async def lifespan(app):
@@ -239,7 +292,10 @@ def create_app(workers=None, queue=None, timeout=60.0, work_size=1024, max_uploa
     app.state.pool = pool
     app.state.work_size = int(work_size)
     app.state.sets = tuple(sets)
+    app.state.subject_model = model
     app.state.max_upload = int(max_upload)
+    app.state.body_seconds = float(body_seconds)
+    app.state.reading = 0                    # bodies being read now (answers.MAX_READING)
     app.state.static = {name: _static_text(name) for name in STATIC}
     app.add_middleware(_LogAndHeaders, allowed_hosts=allowed_hosts)
     return app

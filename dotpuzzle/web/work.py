@@ -7,12 +7,13 @@ Importing this module loads the engine (the pool's fork server preloads it).
 """
 from __future__ import annotations
 
+import contextlib
 import time
 from pathlib import Path
 
 from .. import api
 from ..errors import InputError
-from ..image.load import load_photo
+from ..image.load import UNREADABLE, load_photo
 from ..puzzle.page import pdf_bytes, png_bytes
 from . import options as _options
 from .options import say  # noqa: F401 - the pool's workers report errors with it
@@ -43,11 +44,28 @@ def _named(e: InputError, path, name) -> InputError:
 
 def refusal(path, name, e: InputError) -> InputError:
     """Why a photo was refused, in the client's words (HEIC said plainly)."""
-    if "Pillow can read" in e.message and is_heif(path):
+    if UNREADABLE in e.message and is_heif(path):
         return InputError(f"{name}: this is a HEIC photo (an iPhone's own format), which "
                           "cannot be read here; save it as JPEG (on the iPhone: Settings, "
                           "Camera, Formats, Most Compatible) and try again")
     return _named(e, path, name)
+
+
+@contextlib.contextmanager
+def mask_named(mask, mask_name):
+    """An error about the uploaded mask in the client's words: its own file name, not the
+    server's path, in plain words, and for the form's field ``mask``."""
+    try:
+        yield
+    except InputError as e:
+        if not mask or str(mask) not in e.message:
+            raise
+        name = mask_name or "the mask"
+        why = e.message.replace(f"{mask}: ", "", 1).replace(str(mask), name)
+        if why.startswith("not a readable mask image"):
+            why = "not a picture that can be read (send the mask as PNG or JPEG, white " \
+                  "where the subject is)"
+        raise InputError(why, param="mask", value=name) from None
 
 
 def load(path, name, work_size):
@@ -77,7 +95,7 @@ def _make(path, name, opts, work_size, mask=None):
 #: takes others (a newer engine), previews are made by make itself, uncached.
 _CACHED_MAKE = {"photo", "params", "work_size", "level", "dots", "difficulty", "template",
                 "title", "page", "orientation", "start", "end", "seed", "subject", "jumps",
-                "keep_filtered"}
+                "subject_model", "keep_filtered"}
 _DRAWINGS: dict = {}        # the last photos this worker traced: key -> (Drawing, subjects, t)
 _KEEP = 2
 #: Seconds a worker keeps a photo's drawing for the next preview of it (in memory only).
@@ -111,8 +129,9 @@ def _preview_make(path, name, opts, work_size, mask=None):
     if not cache_applies() or set(kw) - _CACHED_MAKE:
         return _make(path, name, opts, work_size, mask)
     key = (_digest(path), name, work_size, repr(kw["params"]), kw["start"], kw["end"])
-    subject = kw.get("subject", "auto")
+    subject, model = kw.get("subject", "auto"), kw.get("subject_model")
     skey = ("mask", _digest(mask)) if mask and opts.subject == "mask" else subject
+    skey = (skey, None if model is None else (model.name, model.path))
     forget()
     if key not in _DRAWINGS:
         drawing, pz = _make(path, name, opts, work_size, mask)
@@ -126,7 +145,9 @@ def _preview_make(path, name, opts, work_size, mask=None):
     m = opts.make
     tpl = api.check_make_options(work_size=work_size, **kw)
     if skey not in subjects:
-        subjects[skey] = api.photo_subject(drawing.photo, subject)
+        subjects[skey] = api.photo_subject(drawing.photo, subject,
+                                           api.model_for(model, subject),
+                                           method=drawing.params.subject_method)
     found = subjects[skey]
     drawing = dataclasses.replace(drawing, subject=found)
     title = m["title"] if m["title"] is not None else api.default_title(name)
@@ -135,9 +156,10 @@ def _preview_make(path, name, opts, work_size, mask=None):
                                     subject=found, jumps=kw.get("jumps", "draw"))
 
 
-def puzzle(path, name, opts, work_size, fmt="pdf", page=1, mask=None):
+def puzzle(path, name, opts, work_size, fmt="pdf", page=1, mask=None, mask_name=None):
     """One puzzle: PDF bytes (the CLI's), its ``--json`` dict, or a page as PNG bytes."""
-    drawing, pz = _make(path, name, opts, work_size, mask)
+    with mask_named(mask, mask_name):
+        drawing, pz = _make(path, name, opts, work_size, mask)
     if fmt == "png":
         return png_bytes(pz, PNG_DPI, key=page == 2)
     t0 = time.perf_counter()
@@ -148,10 +170,11 @@ def puzzle(path, name, opts, work_size, fmt="pdf", page=1, mask=None):
     return data
 
 
-def preview(path, name, opts, work_size, mask=None, dpi=PREVIEW_DPI):
+def preview(path, name, opts, work_size, mask=None, dpi=PREVIEW_DPI, mask_name=None):
     """Both pages as PNG and what the page shows beside them."""
     t0, c0 = time.perf_counter(), time.process_time()
-    drawing, pz = _preview_make(path, name, opts, work_size, mask)
+    with mask_named(mask, mask_name):
+        drawing, pz = _preview_make(path, name, opts, work_size, mask)
     out = api.result_json(drawing, puzzle=pz)
     summary = {k: out[k] for k in ("source", "level", "levels", "title") if k in out}
     summary["dots"] = len(out["dots"])
@@ -177,7 +200,8 @@ def _batch_job(path, name, opts, work_size, key, all_levels=False):
     import dataclasses
     m = opts.make
     # subject and jumps as batch takes them, once its jobs do
-    extra = {k: v for k, v in (("subject", opts.subject), ("jumps", opts.jumps))
+    extra = {k: v for k, v in (("subject", opts.subject), ("jumps", opts.jumps),
+                               ("subject_model", _options.model_of(opts)))
              if v is not None and k in {f.name for f in dataclasses.fields(Job)}}
     return Job(**extra, photo=str(path), name=key, title=m["title"] or api.default_title(name),
                level=m["level"], difficulty=m["difficulty"], dots=m["dots"],
@@ -222,8 +246,9 @@ def puzzle_set(path, name, opts, work_size, folder, title, cover, mask=None):
     return book_pdf(folder, [o.name for o in outcomes], title, cover)
 
 
-def warm_up():
-    """Run the engine once on a tiny drawing: loads the compiled kernels and the fonts."""
+def warm_up(models=()):
+    """Run the engine once on a tiny drawing: loads the compiled kernels and the fonts, and
+    the sessions of the shipped model and of ``models`` (the server's)."""
     import numpy as np
     from ..image.load import photo_from_array
     img = np.full((96, 96), 0.9, np.float32)
@@ -234,6 +259,8 @@ def warm_up():
     _, pz = api.make(photo, work_size=0, dots=10)
     pdf_bytes(pz)
     png_bytes(pz, 20)
+    for m in (None, *models):
+        api.warm_subject_model(m)
 
 
 def sleep(seconds: float):
