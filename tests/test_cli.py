@@ -390,7 +390,8 @@ def test_a_fallback_says_what_is_drawn_instead(small, tmp_path, capsys, monkeypa
     from dotpuzzle import api
     from dotpuzzle.puzzle.compose import _whole_photo
     monkeypatch.setattr(api, "photo_subject",
-                        lambda photo, subject, **how: _whole_photo(*photo.image.shape[:2], "no clear subject"))
+                        lambda photo, *how, **more: _whole_photo(*photo.image.shape[:2],
+                                                                 "no clear subject"))
     assert main(["make", str(small), "-o", str(tmp_path / "p.pdf"), "--work-size", "300",
                  "--dots", "20", "-q"]) == 0
     err = capsys.readouterr().err
@@ -440,5 +441,7 @@ def test_no_message_a_user_sees_names_a_library():
     from dotpuzzle.image.load import UNREADABLE
     said.append(("load.py", UNREADABLE))
     assert len(said) > 200
-    named = [(f, s) for f, s in said if any(lib in s.lower() for lib in LIBRARIES)]
+    # a model file's suffix (--subject-model FILE.onnx) is the user's own file, not a library
+    named = [(f, s) for f, s in said
+             if any(lib in s.lower().replace(".onnx", "") for lib in LIBRARIES)]
     assert not named, named

@@ -109,12 +109,23 @@ def chelsea_subject(chelsea_drawing):
     return photo_subject(chelsea_drawing.photo, "auto")
 
 
-def test_a_higher_level_draws_more_of_the_subjects_inner_detail(chelsea_drawing, chelsea_subject):
+@pytest.fixture(scope="module")
+def astronaut():
+    """A photo whose subject has inner contours of every level (at 640 px, for speed)."""
+    import dotpuzzle as dp
+    from conftest import SAMPLES
+    from dotpuzzle.api import photo_subject
+    drawing = dp.trace(dp.load_photo(SAMPLES / "astronaut.jpg", work_size=640))
+    return drawing, photo_subject(drawing.photo, "auto")
+
+
+def test_a_higher_level_draws_more_of_the_subjects_inner_detail(astronaut):
     from dotpuzzle.polyline import length
     from dotpuzzle.puzzle.layout import picture_scale
     from dotpuzzle.puzzle.template import load_template
-    edges, mask = chelsea_drawing.edges, chelsea_subject.mask
-    x0, y0, x1, y1 = chelsea_subject.bbox
+    drawing, subject = astronaut
+    edges, mask = drawing.edges, subject.mask
+    x0, y0, x1, y1 = subject.bbox
     tol = Params().detail_tolerance_mm / picture_scale(load_template(None), (x1 - x0, y1 - y0))
     out = {lv: subject_contours(edges, mask, 150, tol, lv)[0] for lv in (1, 2, 3, None)}
     outline = mask_outline(mask, np.vstack(edges.segments))
@@ -124,9 +135,9 @@ def test_a_higher_level_draws_more_of_the_subjects_inner_detail(chelsea_drawing,
         assert all(np.array_equal(a, b) for a, b in zip(e.segments[:n], outline))  # one outline
         assert np.all(e.levels[n:] <= (lv or 3))           # inner contours of the level or coarser
         inner[lv] = sum(length(s) for s in e.segments[n:])
-    assert 0 < inner[1] < inner[2] < inner[3]              # 96 < 186 < 315 px at 640 px
+    assert 0 < inner[1] < inner[2] < inner[3]              # 313 < 726 < 960 px at 640 px
     assert inner[3] == inner[None]                         # the top level draws what it did
-    assert len(out[1].segments) <= len(out[2].segments) < len(out[3].segments)
+    assert len(out[1].segments) < len(out[2].segments) < len(out[3].segments)
     # level 1: the top level's most significant inner contour of level 1 comes first
     top = [s for s, lv in zip(out[3].segments[n:], out[3].levels[n:]) if lv == 1]
     assert np.array_equal(out[1].segments[n], top[0])

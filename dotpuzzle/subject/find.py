@@ -119,9 +119,11 @@ def _method(method: str) -> str:
     if method == "model" and not learned.available():
         if not _told:
             _told.append(True)
-            print("dotpuzzle: onnxruntime cannot be imported, so the subject is found by the "
-                  "classical saliency stage (pip install onnxruntime for the model)",
-                  file=sys.stderr, flush=True)
+            # no library named to the user: the runtime is a dependency, so only a broken
+            # installation lacks it
+            print("dotpuzzle: the subject model cannot run in this installation, so the subject "
+                  "is found by the classical saliency stage (install dotpuzzle again for the "
+                  "model)", file=sys.stderr, flush=True)
         return "saliency"
     return method
 
