@@ -390,8 +390,7 @@ def test_a_fallback_says_what_is_drawn_instead(small, tmp_path, capsys, monkeypa
     from dotpuzzle import api
     from dotpuzzle.puzzle.compose import _whole_photo
     monkeypatch.setattr(api, "photo_subject",
-                        lambda photo, *how, **more: _whole_photo(*photo.image.shape[:2],
-                                                                 "no clear subject"))
+                        lambda photo, subject, *how, **kw: _whole_photo(*photo.image.shape[:2], "no clear subject"))
     assert main(["make", str(small), "-o", str(tmp_path / "p.pdf"), "--work-size", "300",
                  "--dots", "20", "-q"]) == 0
     err = capsys.readouterr().err
@@ -415,7 +414,7 @@ def test_each_commands_help_gives_examples(command, capsys):
         assert "detail level 1..N, 1 the coarsest" in " ".join(text.split())
 
 
-LIBRARIES = ("pillow", "numba", "reportlab", "scipy", "onnx", "numpy", "scikit", "skimage",
+LIBRARIES = ("pillow", "numba", "reportlab", "scipy", "onnxruntime", "numpy", "scikit", "skimage",
              "starlette", "uvicorn", "python-multipart", "python_multipart", "rustworkx",
              "pooch", "platformdirs", "opencv", "tqdm", "llvm")
 
@@ -441,7 +440,5 @@ def test_no_message_a_user_sees_names_a_library():
     from dotpuzzle.image.load import UNREADABLE
     said.append(("load.py", UNREADABLE))
     assert len(said) > 200
-    # a model file's suffix (--subject-model FILE.onnx) is the user's own file, not a library
-    named = [(f, s) for f, s in said
-             if any(lib in s.lower().replace(".onnx", "") for lib in LIBRARIES)]
+    named = [(f, s) for f, s in said if any(lib in s.lower() for lib in LIBRARIES)]
     assert not named, named
