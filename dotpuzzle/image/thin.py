@@ -4,14 +4,15 @@ This is :func:`skimage.morphology.thin` with its two sub-iterations and the same
 tables, built from Guo & Hall's conditions G1, G2, G3 and G3' exactly as scikit-image builds
 them, and gives the same pixels (tests/test_edges.py compares the two). It differs in how it
 runs: scikit-image correlates the whole image with the neighbourhood mask twice per
-iteration, in Python; here only the pixels still set are visited, in numba, so that thinning
-the edge map of a 1 MP photo takes milliseconds, and ``skimage.morphology`` (about 0.1 s to
-import) stays out of ``dotpuzzle make``.
+iteration, in Python; here only the pixels still set are visited, in a compiled kernel (``_thin.pyx``, Cython,
+built with the package: numba took 0.6-0.8 s to compile it on every first run), so that
+thinning the edge map of a 1 MP photo takes milliseconds, and ``skimage.morphology`` (about
+0.1 s to import) stays out of ``dotpuzzle make``.
 """
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from ._thin import thin_pixels
 
 
 def _luts():
@@ -39,53 +40,6 @@ def _luts():
 LUT_1, LUT_2 = _luts()
 
 
-@njit(cache=True, nogil=True)
-def _thin(img, ys, xs, lut1, lut2, alive, kill):
-    # alive (all True) and kill come from the caller: an array made in a kernel costs numba
-    # a compilation per dtype and shape on the first run
-    h, w = img.shape
-    n = ys.shape[0]
-    changed = True
-    while changed:
-        changed = False
-        for sub in range(2):
-            lut = lut1 if sub == 0 else lut2
-            nk = 0
-            for p in range(n):
-                if not alive[p]:
-                    continue
-                y = ys[p]
-                x = xs[p]
-                c = 0
-                if x + 1 < w:
-                    c |= img[y, x + 1]
-                    if y > 0:
-                        c |= img[y - 1, x + 1] << 1
-                    if y + 1 < h:
-                        c |= img[y + 1, x + 1] << 7
-                if y > 0:
-                    c |= img[y - 1, x] << 2
-                if x > 0:
-                    if y > 0:
-                        c |= img[y - 1, x - 1] << 3
-                    c |= img[y, x - 1] << 4
-                    if y + 1 < h:
-                        c |= img[y + 1, x - 1] << 5
-                if y + 1 < h:
-                    c |= img[y + 1, x] << 6
-                if lut[c]:
-                    kill[nk] = p
-                    nk += 1
-            # deletions of a sub-iteration all see the image as it was before it
-            for k in range(nk):
-                p = kill[k]
-                img[ys[p], xs[p]] = 0
-                alive[p] = False
-            if nk:
-                changed = True
-    return img
-
-
 def thin(image):
     """Thin a binary image to one-pixel-wide curves.
 
@@ -100,6 +54,5 @@ def thin(image):
     """
     img = np.ascontiguousarray(image, dtype=bool).astype(np.uint8)
     ys, xs = np.nonzero(img)
-    n = len(ys)
-    return _thin(img, ys.astype(np.int64), xs.astype(np.int64), LUT_1, LUT_2,
-                 np.ones(n, np.bool_), np.empty(n, np.int64)).astype(bool)
+    thin_pixels(img, ys.astype(np.int64), xs.astype(np.int64), LUT_1, LUT_2)
+    return img.astype(bool)
