@@ -7,7 +7,7 @@ import numpy
 from Cython.Build import cythonize
 from setuptools import Extension, setup
 
-KERNELS = ["dotpuzzle/image/_thin.pyx"]
+KERNELS = ["dotpuzzle/image/_thin.pyx", "dotpuzzle/subject/_maxflow.pyx"]
 
 
 def _extension(path):
