@@ -7,7 +7,8 @@ import numpy
 from Cython.Build import cythonize
 from setuptools import Extension, setup
 
-KERNELS = ["dotpuzzle/image/_thin.pyx", "dotpuzzle/subject/_maxflow.pyx"]
+KERNELS = ["dotpuzzle/image/_thin.pyx", "dotpuzzle/subject/_maxflow.pyx",
+           "dotpuzzle/image/_chains.pyx"]
 
 
 def _extension(path):
