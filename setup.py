@@ -8,13 +8,15 @@ from Cython.Build import cythonize
 from setuptools import Extension, setup
 
 KERNELS = ["dotpuzzle/image/_thin.pyx", "dotpuzzle/subject/_maxflow.pyx",
-           "dotpuzzle/image/_chains.pyx"]
+           "dotpuzzle/image/_chains.pyx", "dotpuzzle/puzzle/_chords.pyx"]
 
 
 def _extension(path):
     name = path.removesuffix(".pyx").replace("/", ".")
     return Extension(name, [path], include_dirs=[numpy.get_include()],
-                     define_macros=[("NPY_NO_DEPRECATED_API", "NPY_1_7_API_VERSION")])
+                     define_macros=[("NPY_NO_DEPRECATED_API", "NPY_1_7_API_VERSION")],
+                     # a * b + c rounded twice, as numba's kernels did: the same bits
+                     extra_compile_args=["-ffp-contract=off"])
 
 
 setup(ext_modules=cythonize([_extension(p) for p in KERNELS],

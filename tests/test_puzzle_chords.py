@@ -73,7 +73,7 @@ def test_optimal_against_every_choice():
 
 def _ref_optimal_vertices(p, k, span, min_gap, lower, pinned):
     """PV eq. 2 vertex count by vertex count, E(a, b) computed where it is needed."""
-    from dotpuzzle.puzzle.chords import _chord_error, _prefix_sums
+    from dotpuzzle.puzzle._chords import chord_error as _chord_error, prefix_sums as _prefix_sums
     n = len(p)
     s = _prefix_sums(p)
     cost = np.full((k, n), np.inf)
@@ -146,7 +146,12 @@ def test_first_fit_and_spot_against_every_distance():
     xy = q[idx]
     gap, clear = 1.2, 0.9
     found = []
-    seg = chords._seg.py_func
+
+    def seg(px, py, ax, ay, bx, by):    # the kernels' distance to a segment, in Python
+        abx, aby = bx - ax, by - ay
+        t = min(max(((px - ax) * abx + (py - ay) * aby) / max(abx * abx + aby * aby, 1e-12),
+                    0.0), 1.0)
+        return np.hypot(ax + t * abx - px, ay + t * aby - py)
 
     def crowds(px, py, skip, a, b):
         return any(m != skip and np.hypot(*(xy[m] - (px, py))) < gap for m in range(len(xy))) \

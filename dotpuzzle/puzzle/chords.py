@@ -14,88 +14,23 @@ the integral square error of the points between a and b from the line through p_
 answer is D[K, n-1] with its back pointers. Two puzzle rules constrain the chords: consecutive
 dots lie at least ``min_gap`` apart (room for a dot and its number), and some points must be
 dots (the ends of a jump, where the pencil is lifted): no chord may pass over one.
+
+The loops are compiled with the package (``_chords.pyx``, Cython): numba took 3-4 s to compile
+them on every first run, for some 20 ms of work at the medium difficulty.
 """
 from __future__ import annotations
 
-import numba
 import numpy as np
 from scipy.spatial import cKDTree
 
-
-@numba.njit(cache=True)
-def _prefix_sums(p):
-    """Running sums of x, y, x^2, y^2 and xy: E(a, b) in constant time (PV eq. 1)."""
-    n = len(p)
-    s = np.zeros((n + 1, 5))
-    for i in range(n):
-        x, y = p[i, 0], p[i, 1]
-        s[i + 1, 0] = s[i, 0] + x
-        s[i + 1, 1] = s[i, 1] + y
-        s[i + 1, 2] = s[i, 2] + x * x
-        s[i + 1, 3] = s[i, 3] + y * y
-        s[i + 1, 4] = s[i, 4] + x * y
-    return s
+from ._chords import chords_near, first_fit, gap_peaks, optimal_vertices, spot
 
 
-@numba.njit(cache=True)
-def _chord_error(p, s, a, b):
-    """Integral square error of p[a+1..b-1] from the line through p[a] and p[b] (PV eq. 1):
-    the sum of ((p_i - p_a) x v)^2 / |v|^2, v = p_b - p_a, expanded over the running sums."""
-    m = b - a - 1
-    if m <= 0:
-        return 0.0
-    vx, vy = p[b, 0] - p[a, 0], p[b, 1] - p[a, 1]
-    vv = vx * vx + vy * vy
-    if vv == 0.0:
-        vv = 1e-12
-    c = p[a, 0] * vy - p[a, 1] * vx
-    sx, sy = s[b, 0] - s[a + 1, 0], s[b, 1] - s[a + 1, 1]
-    sxx, syy, sxy = s[b, 2] - s[a + 1, 2], s[b, 3] - s[a + 1, 3], s[b, 4] - s[a + 1, 4]
-    e = (vy * vy * sxx + vx * vx * syy - 2.0 * vx * vy * sxy
-         - 2.0 * c * (vy * sx - vx * sy) + m * c * c)
-    return max(e, 0.0) / vv
-
-
-@numba.njit(cache=True, nogil=True)
 def _optimal_vertices(p, k, span, min_gap, lower, pinned):
-    """PV eq. 2 for exactly ``k`` vertices; ``lower[b]`` is the first a a chord to b may start
-    at (a forced vertex in between may not be skipped); a chord between two ``pinned``
-    (forced) vertices may be shorter than ``min_gap``. Returns the indices, or empty."""
-    n = len(p)
-    s = _prefix_sums(p)
-    cost = np.full((k, n), np.inf)
-    back = np.full((k, n), -1, np.int64)
-    cost[0, 0] = 0.0
-    gap2 = min_gap * min_gap
-    chord = np.empty(span)
-    # point by point, all vertex counts at once: E(a, b) of the chords into b does not depend
-    # on the count, so it is computed once (inf for one too short) rather than once a count
-    for b in range(1, n):
-        lo = max(lower[b], b - span, 0)
-        for a in range(lo, b):
-            dx, dy = p[b, 0] - p[a, 0], p[b, 1] - p[a, 1]
-            if dx * dx + dy * dy < gap2 and not (pinned[a] and pinned[b]):
-                chord[a - lo] = np.inf
-            else:
-                chord[a - lo] = _chord_error(p, s, a, b)
-        # vertex j + 1 leaves room for the k - j - 1 after it, and follows the j before it
-        for j in range(max(1, b - n + k), min(k - 1, b) + 1):
-            best, arg = np.inf, -1
-            for a in range(lo, b):
-                # a chord not drawn, or from a point no path reaches, costs inf: never best
-                c = cost[j - 1, a] + chord[a - lo]
-                if c < best:
-                    best, arg = c, a
-            cost[j, b] = best
-            back[j, b] = arg
-    if cost[k - 1, n - 1] == np.inf:
-        return np.zeros(0, np.int64)
-    out = np.empty(k, np.int64)
-    b = n - 1
-    for j in range(k - 1, -1, -1):
-        out[j] = b
-        b = back[j, b]
-    return out
+    """PV eq. 2 for exactly ``k`` vertices (``_chords.pyx``); the indices, or empty."""
+    return optimal_vertices(np.ascontiguousarray(p, np.float64), k, span, min_gap,
+                            np.ascontiguousarray(lower, np.int64),
+                            np.ascontiguousarray(pinned, np.bool_).view(np.uint8))
 
 
 def _corners(path, angle_deg=25.0):
@@ -430,127 +365,39 @@ def _to_segment(p, a, b):
     return np.hypot(*(a + t[:, None] * ab - p).T)
 
 
-# The spreading tests every candidate spot against every dot and chord: loops in numba, as
-# the same arithmetic in numpy calls per spot cost a minute at the expert's 500 dots.
+# The spreading tests every candidate spot against every dot and chord: compiled loops
+# (_chords.pyx), as the same arithmetic in numpy calls per spot cost a minute at the expert's
+# 500 dots.
 
-@numba.njit(cache=True)
-def _seg(px, py, ax, ay, bx, by):
-    """Distance from (px, py) to the segment (a, b)."""
-    abx, aby = bx - ax, by - ay
-    t = ((px - ax) * abx + (py - ay) * aby) / max(abx * abx + aby * aby, 1e-12)
-    t = min(max(t, 0.0), 1.0)
-    return np.hypot(ax + t * abx - px, ay + t * aby - py)
+def _f64(a):
+    return np.ascontiguousarray(a, np.float64)
 
 
-@numba.njit(cache=True)
-def _far(px, py, ax, ay, bx, by, clear):
-    """Whether (px, py) lies clearly (by more than rounding) further than ``clear`` from the
-    box round the segment (a, b), so from the segment: the exact distance need not be
-    measured."""
-    reach = clear + 1e-9
-    return px < min(ax, bx) - reach or px > max(ax, bx) + reach \
-        or py < min(ay, by) - reach or py > max(ay, by) + reach
+def _i64(a):
+    return np.ascontiguousarray(a, np.int64)
 
 
-@numba.njit(cache=True)
-def _near_chords(px, py, xy, skip0, skip1, clear):
-    """Whether (px, py) lies within ``clear`` of a chord xy[m]..xy[m+1], m not skip0/skip1."""
-    for m in range(len(xy) - 1):
-        if m != skip0 and m != skip1 and \
-                not _far(px, py, xy[m, 0], xy[m, 1], xy[m + 1, 0], xy[m + 1, 1], clear) and \
-                _seg(px, py, xy[m, 0], xy[m, 1], xy[m + 1, 0], xy[m + 1, 1]) < clear:
-            return True
-    return False
-
-
-@numba.njit(cache=True)
-def _crowds(px, py, xy, skip, a, b, gap, clear):
-    """Whether a dot at (px, py) with chords to xy[a] and xy[b] breaks a rule with the other
-    dots: one of them closer than ``gap`` (``skip`` aside), or within ``clear`` of those
-    chords (xy[skip], xy[a], xy[b] aside)."""
-    reach = gap + 1e-9
-    for m in range(len(xy)):       # the cheap test first: most spots fail it
-        if m != skip and abs(xy[m, 0] - px) < reach and abs(xy[m, 1] - py) < reach and \
-                np.hypot(xy[m, 0] - px, xy[m, 1] - py) < gap:
-            return True
-    for m in range(len(xy)):
-        if m != skip and m != a and m != b and \
-                ((not _far(xy[m, 0], xy[m, 1], xy[a, 0], xy[a, 1], px, py, clear)
-                  and _seg(xy[m, 0], xy[m, 1], xy[a, 0], xy[a, 1], px, py) < clear)
-                 or (not _far(xy[m, 0], xy[m, 1], px, py, xy[b, 0], xy[b, 1], clear)
-                     and _seg(xy[m, 0], xy[m, 1], px, py, xy[b, 0], xy[b, 1]) < clear)):
-            return True
-    return False
-
-
-@numba.njit(cache=True, nogil=True)
 def _chords_near(xy, bound):
     """Per chord xy[i]..xy[i+1], whether a dot other than its ends lies within ``bound``."""
-    out = np.zeros(max(len(xy) - 1, 0), np.bool_)
-    for i in range(len(xy) - 1):
-        for j in range(len(xy)):
-            if j != i and j != i + 1 and \
-                    not _far(xy[j, 0], xy[j, 1], xy[i, 0], xy[i, 1], xy[i + 1, 0], xy[i + 1, 1],
-                             bound) and \
-                    _seg(xy[j, 0], xy[j, 1], xy[i, 0], xy[i, 1], xy[i + 1, 0], xy[i + 1, 1]) < bound:
-                out[i] = True
-                break
-    return out
+    return chords_near(_f64(xy), float(bound))
 
 
-@numba.njit(cache=True)
 def _first_fit(spots, after, xy, gap, clear):
     """The first of ``spots`` where a new dot between dots after[s] and after[s] + 1 of
     ``xy`` keeps every rule, or -1."""
-    for s in range(len(spots)):
-        px, py, i = spots[s, 0], spots[s, 1], after[s]
-        if not _crowds(px, py, xy, -1, i, i + 1, gap, clear) and \
-                not _near_chords(px, py, xy, i, -1, clear):
-            return s
-    return -1
+    return first_fit(_f64(spots), _i64(after), _f64(xy), float(gap), float(clear))
 
 
-@numba.njit(cache=True)
 def _gap_peaks(q, rest, rest_tags):
     """Per gap between consecutive dots (not inside a jump): where the line strays furthest
     from the chord, how far, and the gap's number."""
-    n = len(rest) - 1
-    dev, at, gaps = np.empty(n), np.empty(n, np.int64), np.empty(n, np.int64)
-    m = 0
-    for i in range(n):
-        a, b = rest[i], rest[i + 1]
-        if b - a < 2 or rest_tags[i + 1] > 0:
-            continue
-        best, arg = -1.0, a + 1
-        for c in range(a + 1, b):
-            d = _seg(q[c, 0], q[c, 1], q[a, 0], q[a, 1], q[b, 0], q[b, 1])
-            if d > best:
-                best, arg = d, c
-        dev[m], at[m], gaps[m] = best, arg, i
-        m += 1
-    return dev[:m], at[:m], gaps[:m]
+    return gap_peaks(_f64(q), _i64(rest), _i64(rest_tags))
 
 
-@numba.njit(cache=True)
 def _spot(q, idx, j, lo, hi, gap, clear):
     """The index in lo..hi nearest idx[j] (the earlier of two as near) where dot j keeps
     every rule, or idx[j]."""
-    xy = np.empty((len(idx), 2))
-    for m in range(len(idx)):
-        xy[m, 0], xy[m, 1] = q[idx[m], 0], q[idx[m], 1]
-    c0 = idx[j]
-    for d in range(0, max(c0 - lo, hi - c0) + 1):
-        for side in range(2 if d else 1):
-            c = c0 - d if side == 0 else c0 + d
-            if c < lo or c > hi:
-                continue
-            px, py = q[c, 0], q[c, 1]
-            if _crowds(px, py, xy, j, j - 1, j + 1, gap, clear):
-                continue
-            if _near_chords(px, py, xy, j - 1, j, clear):
-                continue
-            return c
-    return c0
+    return spot(_f64(q), _i64(idx), int(j), int(lo), int(hi), float(gap), float(clear))
 
 
 def _best_spot(q, idx, j, gap, clear, way=0):
