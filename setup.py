@@ -8,7 +8,8 @@ from Cython.Build import cythonize
 from setuptools import Extension, setup
 
 KERNELS = ["dotpuzzle/image/_thin.pyx", "dotpuzzle/subject/_maxflow.pyx",
-           "dotpuzzle/image/_chains.pyx", "dotpuzzle/puzzle/_chords.pyx"]
+           "dotpuzzle/image/_chains.pyx", "dotpuzzle/puzzle/_chords.pyx",
+           "dotpuzzle/subject/_saliency.pyx"]
 
 
 def _extension(path):

@@ -21,11 +21,11 @@ All work on a small image (about 320 pixels long side); maps are in [0, 1].
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 from scipy.sparse import coo_matrix, diags
 from scipy.sparse.csgraph import dijkstra
 from scipy.sparse.linalg import splu, spsolve
 
+from ._saliency import mbd_scans
 from .superpixels import Regions
 
 #: Zhu et al.'s constants (Section 5, Implementation): sigma_clr = 10 (Lab units),
@@ -151,46 +151,11 @@ def rbd_saliency(regions: Regions, clip: float = 3.0, link_border: bool = True,
     return s, w_bg, wctr
 
 
-@njit(cache=True, nogil=True)
-def _mbd_scans(image, passes):
-    """FastMBD (Zhang et al., Algorithm 1): the minimum barrier distance to the frame.
-
-    Raster scans alternately forward (neighbours above and left) and backward (below and
-    right); each pixel takes the path of a neighbour when extending it gives a lower barrier
-    ``max(U(y), I(x)) - min(L(y), I(x))`` (eqs. 1-2: a path's cost is its max minus its min),
-    keeping the path's running max U and min L.
-    """
-    h, w = image.shape
-    d = np.full((h, w), np.inf)
-    hi = image.copy()
-    lo = image.copy()
-    d[0, :] = 0.0
-    d[h - 1, :] = 0.0
-    d[:, 0] = 0.0
-    d[:, w - 1] = 0.0
-    for p in range(passes):
-        s = 1 - 2 * (p % 2)                                  # +1 forward, -1 backward
-        for k in range(1, h - 1):
-            y = k if s == 1 else h - 1 - k
-            for m in range(1, w - 1):
-                x = m if s == 1 else w - 1 - m
-                v = image[y, x]
-                for n in range(2):
-                    yy, xx = (y - s, x) if n == 0 else (y, x - s)
-                    u = max(hi[yy, xx], v)
-                    low = min(lo[yy, xx], v)
-                    if u - low < d[y, x]:
-                        d[y, x] = u - low
-                        hi[y, x] = u
-                        lo[y, x] = low
-    return d
-
-
 def mbd_saliency(lab: np.ndarray, passes: int = 3) -> np.ndarray:
     """Minimum barrier distance to the image frame, summed over L*, a*, b*, in [0, 1].
 
     Zhang et al.'s MB map (Section 3): eq. (2)'s distance with the frame's pixels as seeds,
-    by :func:`_mbd_scans`, one map per CIELAB channel, added.
+    by FastMBD's raster scans (``_saliency.pyx``, compiled with the package), one map per CIELAB channel, added.
 
     Parameters
     ----------
@@ -200,7 +165,7 @@ def mbd_saliency(lab: np.ndarray, passes: int = 3) -> np.ndarray:
     """
     total = np.zeros(lab.shape[:2])
     for c in range(3):
-        total += _mbd_scans(np.ascontiguousarray(lab[..., c], dtype=np.float64), passes)
+        total += mbd_scans(np.ascontiguousarray(lab[..., c], dtype=np.float64), passes)
     return unit(total)
 
 
