@@ -150,3 +150,14 @@ def cmd_serve(args):
         raise UsageError(web.INSTALL_HINT)
     return web.serve(args.host, args.port, args.workers, work_size=args.work_size,
                      sets=tuple(args.set), paper=args.paper)
+
+
+def cmd_warmup(args):
+    """``dotpuzzle warmup``: compile the engine's kernels now rather than on the first puzzle."""
+    from ..warmup import warm_up
+    compiled, seconds = warm_up()
+    if compiled:
+        print(f"compiled {compiled} kernels in {seconds:.1f} s: the next puzzles start at once")
+    else:
+        print(f"the kernels were compiled already ({seconds:.1f} s)")
+    return 0

@@ -32,7 +32,11 @@ COMMANDS = {
               {"output": dict(required=True, metavar="OUTDIR")}),
     "serve": (commands.cmd_serve, "the web page for teachers on http://HOST:PORT/",
               ("host", "port", "workers", "work_size", "set", "paper"), {}),
+    "warmup": (commands.cmd_warmup, "compile the engine's kernels now, once after an install "
+               "(the first puzzle otherwise waits for them)", (), {}),
 }
+# the commands that run the engine here: the first kernel's compile says so (warmup.NOTICE)
+ENGINE = ("edges", "draw", "make", "batch")
 
 # The library's names for what the command line calls otherwise (the rest: --name).
 FLAGS = {"output": "-o", "outdir": "-o", "inputs": "batch"}
@@ -67,6 +71,9 @@ def say(e: DotpuzzleError) -> str:
 def main(argv=None):
     try:
         args = build_parser().parse_args(argv)
+        if args.command in ENGINE:
+            from ..warmup import announce_compiles
+            announce_compiles()
         return COMMANDS[args.command][0](args)
     except DotpuzzleError as e:
         print(f"dotpuzzle: {say(e)}", file=sys.stderr)
