@@ -1,6 +1,6 @@
 """Flow-based difference of Gaussians (Kang, Lee & Chui 2007, 2009).
 
-Three steps, all compiled with numba:
+Three steps, compiled with numba (the flow step table with the package, _flow.pyx):
 
 1. Edge tangent flow (ETF): the tangent t0 = perpendicular of the Sobel gradient, refined
    ``etf_iterations`` times by t'(x) = sum_y phi(x,y) t(y) w_m(x,y) w_d(x,y) over a
@@ -26,6 +26,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from ._flow import flow_step
 from .rows import over_rows, thread_count
 
 
@@ -272,34 +273,6 @@ def dog_across(img, tx, ty, kernel, sampling="bilinear", out=None, tiles=None):
     over_rows(_dog_across_nearest if sampling == "nearest" else _dog_across, len(rows), img,
               tx, ty, kernel, tiles, rows, out)
     return out
-
-
-@njit(cache=True, nogil=True)
-def _flow_step(tx, ty, nxt, y0, y1):
-    """One unit step along the flow from every (pixel, way) state.
-
-    State 2p walks from pixel p along +t(p), state 2p+1 along -t(p). The step lands on the
-    nearest pixel q and continues along +-t(q), whichever keeps the heading (the flow has no
-    sign). -1: the step leaves the image or reaches a flat area.
-    """
-    h, w = tx.shape
-    for y in range(y0, y1):
-        for x in range(w):
-            p = y * w + x
-            for way in range(2):
-                dx = tx[y, x] if way == 0 else -tx[y, x]
-                dy = ty[y, x] if way == 0 else -ty[y, x]
-                ix = np.int64(math.floor(x + dx + 0.5))
-                iy = np.int64(math.floor(y + dy + 0.5))
-                if (dx == 0.0 and dy == 0.0) or ix < 0 or iy < 0 or ix >= w or iy >= h:
-                    nxt[2 * p + way] = -1
-                else:
-                    q = iy * w + ix
-                    back = tx[iy, ix] * dx + ty[iy, ix] * dy < 0.0
-                    if tx[iy, ix] == 0.0 and ty[iy, ix] == 0.0:
-                        nxt[2 * p + way] = -1
-                    else:
-                        nxt[2 * p + way] = np.int32(2 * q + (1 if back else 0))
 
 
 BLOCK = 2048
@@ -572,9 +545,11 @@ def _gauss(sigma, r):
 
 
 def flow_steps(tx, ty):
-    """The table of single steps along the flow (see :func:`_flow_step`)."""
+    """The table of single steps along the flow (``_flow.pyx``'s ``flow_step``, compiled with
+    the package: numba took 0.3-0.4 s to compile it on a first run)."""
     nxt = np.empty(2 * tx.size, dtype=np.int32)
-    over_rows(_flow_step, tx.shape[0], np.ascontiguousarray(tx), np.ascontiguousarray(ty), nxt)
+    over_rows(flow_step, tx.shape[0], np.ascontiguousarray(tx, np.float32),
+              np.ascontiguousarray(ty, np.float32), nxt)
     return nxt
 
 
