@@ -34,17 +34,23 @@ def _child_cpu():
     return r.ru_utime + r.ru_stime
 
 
-def run(argv, **kw):
+# every process runs in a folder of its own: ``python -c`` puts the current folder first on
+# sys.path, and in a checkout that would import the checkout's package, not the installed one
+HOME = tempfile.mkdtemp()
+
+
+def run(argv):
     """(wall s, CPU s) of one process; raises on a non-zero exit."""
     c0, t0 = _child_cpu(), time.perf_counter()
-    subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, **kw)
+    subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                   cwd=HOME)
     return time.perf_counter() - t0, _child_cpu() - c0
 
 
 def package_dir(python):
     code = "import dotpuzzle, os; print(os.path.dirname(dotpuzzle.__file__))"
-    return subprocess.run([python, "-c", code], check=True, capture_output=True,
-                          text=True).stdout.strip()
+    return subprocess.run([python, "-c", code], check=True, capture_output=True, text=True,
+                          cwd=HOME).stdout.strip()
 
 
 def clear_numba_cache(pkg):
@@ -65,7 +71,7 @@ def photos(tmp):
 
 
 def has_warmup(dp):
-    return subprocess.run([dp, "warmup", "--help"], capture_output=True).returncode == 0
+    return subprocess.run([dp, "warmup", "--help"], capture_output=True, cwd=HOME).returncode == 0
 
 
 def measures(python, dp, pkg, one, twelve, out):
@@ -99,7 +105,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     venvs = [v.split("=", 1) for v in a.venv] or [("this", os.path.dirname(
         os.path.dirname(sys.executable)))]
-    tmp = tempfile.mkdtemp()
+    tmp = HOME
     one, twelve = photos(tmp)
     out = os.path.join(tmp, "p.pdf")
     table = {}
