@@ -12,9 +12,10 @@ and scipy's :func:`~scipy.sparse.csgraph.maximum_flow` (Dinic) takes 40-120 ms o
 a few thousand pixels. Our earlier push-relabel (Goldberg & Tarjan) took 85-225 ms on the
 full 8-connected grid of a 320 px image with GrabCut's costs, 2-4 times this one.
 
-Capacities are integers, so that the flow is exact. The kernels are built with the package:
-numba took 3-3.6 s to compile them on every first run, for a cut that runs in milliseconds. Node states: ``parent`` is an arc index,
-or ``FREE`` (in no tree), ``TERMINAL`` (a root, linked to its terminal), ``ORPHAN`` (in _maxflow.pyx).
+Capacities are integers, so that the flow is exact. The kernels (``_maxflow.pyx``, Cython) are
+built with the package: numba took 3-3.6 s to compile them on every first run, for a cut that
+runs in milliseconds. Node states there: ``parent`` is an arc index, or ``FREE`` (in no tree),
+``TERMINAL`` (a root, linked to its terminal), ``ORPHAN``.
 """
 from __future__ import annotations
 
