@@ -36,7 +36,11 @@ COMMANDS = {
               {"subject_model": dict(help="the model the page's puzzles find their subject "
                                           "with (default the shipped one; a known name is "
                                           "downloaded now, never by a request)")}),
+    "warmup": (commands.cmd_warmup, "compile the engine's kernels now, once after an install "
+               "(the first puzzle otherwise waits for them)", (), {}),
 }
+# the commands that run the engine here: the first kernel's compile says so (warmup.NOTICE)
+ENGINE = ("edges", "draw", "make", "batch")
 
 # Two or three examples at the foot of each command's --help (run from the repository: its samples)
 EXAMPLES = {
@@ -53,6 +57,7 @@ EXAMPLES = {
               "dotpuzzle batch cat.jpg dog.jpg -o puzzles --all-levels --book set.pdf"],
     "serve": ["dotpuzzle serve",
               "dotpuzzle serve --host 0.0.0.0 --port 8080 --workers 2"],
+    "warmup": ["dotpuzzle warmup"],
 }
 
 
@@ -102,6 +107,9 @@ def say(e: DotpuzzleError) -> str:
 def main(argv=None):
     try:
         args = build_parser().parse_args(argv)
+        if args.command in ENGINE:
+            from ..warmup import announce_compiles
+            announce_compiles()
         return COMMANDS[args.command][0](args)
     except DotpuzzleError as e:
         print(f"dotpuzzle: {say(e)}", file=sys.stderr)
