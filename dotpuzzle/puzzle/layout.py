@@ -660,7 +660,7 @@ CROWDED = 0.08
 #: At most this share of the numbers (and at least one) may find no place that reads as their
 #: own at a size, their dots dropped (:func:`_shape_puzzle`) rather than every number printed
 #: smaller: one dot crowded by four others took a hard puzzle's 150 numbers from 12 pt to 7
-UNREAD_SHARE = 0.04
+UNREAD_SHARE = 0.02
 
 
 def _fit_labels(q, idx, lay, g: _Geometry, template: Template, seed, printed=None,
