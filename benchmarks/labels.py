@@ -2,7 +2,7 @@
 them apart costs (dots, numbers on the line, type size), puzzle by puzzle.
 
     python benchmarks/labels.py PHOTO_OR_FOLDER ... [--difficulty easy,medium,hard,expert]
-        [--subject STEM=X0,Y0,X1,Y1] [--out DIR] [--cache DIR] [--pdf]
+        [--subject STEM=X0,Y0,X1,Y1] [--template NAME] [--out DIR] [--cache DIR] [--pdf]
 
 Each photo is traced once (its drawing and subject kept in ``--cache`` as a pickle, so that
 a second run, of other code for the puzzle stage, starts from the same drawings), then made
@@ -46,10 +46,10 @@ def drawing_of(photo: Path, subject, cache: Path | None):
     return drawing
 
 
-def one(drawing, difficulty, out: Path | None, name, pdf):
+def one(drawing, difficulty, out: Path | None, name, pdf, template=None):
     """A puzzle of ``drawing`` at ``difficulty`` as ``api.make`` makes it: its row."""
     d = replace(drawing, timings=dict(drawing.timings))
-    tpl = api.check_make_options(difficulty=difficulty)
+    tpl = api.check_make_options(difficulty=difficulty, template=template)
     pz = api.make_puzzle(d, None, None, difficulty, tpl, None, None, 0,
                          subject=d.subject, jumps="draw")
     if out is not None:
@@ -76,6 +76,7 @@ def main(argv=None):
     ap.add_argument("--out", type=Path)
     ap.add_argument("--cache", type=Path)
     ap.add_argument("--pdf", action="store_true")
+    ap.add_argument("--template", help="default: classroom")
     a = ap.parse_args(argv)
     rects = {s.split("=")[0]: tuple(float(v) for v in s.split("=")[1].split(","))
              for s in a.subject}
@@ -85,7 +86,7 @@ def main(argv=None):
     for photo in photos_of(a.photos):
         drawing = drawing_of(photo, rects.get(photo.stem, "auto"), a.cache)
         for diff in a.difficulty.split(","):
-            r = one(drawing, diff, a.out, f"{photo.stem}-{diff}", a.pdf)
+            r = one(drawing, diff, a.out, f"{photo.stem}-{diff}", a.pdf, a.template)
             rows.append(r)
             print(f"| {r['name']} | {r['dots']} ({r['asked']}) | {r['misattached']} | "
                   f"{r['merged']} | {r['on_line']} | {r['pt']} | {r['r']} | "
