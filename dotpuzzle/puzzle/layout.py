@@ -707,13 +707,15 @@ def _fit_labels(q, idx, lay, g: _Geometry, template: Template, seed, printed=Non
     down to :data:`MIN_LABEL_PT`, until all are placed and at most 2% lie on the hidden line
     (or on the ``printed`` points, default the line ``q``); or until the only ones unplaced
     are a few (:data:`UNREAD_SHARE`) that find no place reading as their own, whose dots can
-    go (not the ends, nor the ``fixed`` ones). Returns the boxes, which were placed, the size
-    and how many numbers are unplaced or on the line."""
+    go (not the ends, nor the ``fixed`` ones: marked jumps, and so the dots before them).
+    Returns the boxes, which were placed, the size and how many numbers are unplaced or on
+    the line."""
     fpt = template.label_font_pt if start_pt is None else start_pt
     printed = q if printed is None else printed
     x0, y0, x1, y1 = lay.picture
     room = CROWDED * (x1 - x0) * (y1 - y0)
     keep = np.zeros(len(idx), bool) if fixed is None else np.array(fixed, bool)
+    keep |= np.append(keep[1:], False)      # a marked jump's dot and the one before it stay
     keep[[0, -1]] = True
     best = None
     while True:
