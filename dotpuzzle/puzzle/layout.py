@@ -695,10 +695,11 @@ def _numbers(q, idx, sizes, lay, g: _Geometry, printed, seed, unread=False):
 # smallest is
 CROWDED = 0.08
 
-#: At most this share of the numbers (and at least one) may find no place that reads as their
-#: own at a size, their dots dropped (:func:`_shape_puzzle`) rather than every number printed
-#: smaller: one dot crowded by four others took a hard puzzle's 150 numbers from 12 pt to 7
-UNREAD_SHARE = 0.02
+#: At most this share of the numbers may find no place that reads as their own at a size,
+#: their dots dropped (:func:`_shape_puzzle`) rather than every number printed smaller. Off
+#: (0): ``shape`` keeps exactly K dots where it can. At 0.02, one dot crowded by four others
+#: no longer took a hard puzzle's 150 numbers from 12 pt to 7 (docs/benchmarks.md section 16)
+UNREAD_SHARE = 0.0
 
 
 def _fit_labels(q, idx, lay, g: _Geometry, template: Template, seed, printed=None,
@@ -731,7 +732,7 @@ def _fit_labels(q, idx, lay, g: _Geometry, template: Template, seed, printed=Non
         if (~placed).sum() == 0 and clear or fpt <= MIN_LABEL_PT:
             break
         if clear and np.array_equal(~placed, unread) and not (unread & keep).any() \
-                and unread.sum() <= max(1, UNREAD_SHARE * len(idx)):
+                and 0 < unread.sum() <= UNREAD_SHARE * len(idx):
             return boxes, placed, fpt, bad
         fpt = max(MIN_LABEL_PT, round(fpt * 0.85, 2))
     return best[1], best[2], best[3], best[0]
