@@ -285,6 +285,204 @@ def test_previews_of_one_photo_trace_it_once(photos, monkeypatch):
     assert work._DRAWINGS == {}
 
 
+def _jobs(client, monkeypatch):
+    """The names of the jobs the server sends its workers from now on."""
+    pool, sent = client.app.state.pool, []
+    run = pool.run
+
+    async def counted(name, *a, **k):
+        sent.append(name)
+        return await run(name, *a, **k)
+    monkeypatch.setattr(pool, "run", counted)
+    return sent
+
+
+def test_download_after_preview_is_kept(client, photos, tmp_path, monkeypatch):
+    """The PDF, JSON and pages after a preview of the same photo and options reach no worker
+    (but the page at a resolution not drawn yet, drawn from the puzzle kept), are answered
+    within a second, and are make's bytes."""
+    import time
+    form = {"difficulty": "medium", "seed": "11", "title": "Kept"}
+    sent = _jobs(client, monkeypatch)
+    assert post(client, "/api/preview", photos / "chelsea.jpg", form).status_code == 200
+    assert sent == ["made"]
+    t0 = time.perf_counter()
+    pdf = post(client, "/api/puzzle", photos / "chelsea.jpg", form)
+    seconds = time.perf_counter() - t0
+    assert pdf.status_code == 200 and sent == ["made"] and seconds < 1.0, seconds
+    js = post(client, "/api/puzzle?format=json", photos / "chelsea.jpg", form)
+    assert js.status_code == 200 and js.headers["content-type"] == "application/json"
+    assert sent == ["made"]
+    png = post(client, "/api/puzzle?format=png&page=2", photos / "chelsea.jpg", form)
+    assert png.status_code == 200 and sent == ["made", "render"]
+    again = post(client, "/api/puzzle?format=png&page=2", photos / "chelsea.jpg", form)
+    assert again.content == png.content and sent == ["made", "render"]
+    # another file name is another title and source: made anew; its page in the same job
+    assert post(client, "/api/puzzle?format=png", photos / "chelsea.jpg", form, name="b.jpg"
+                ).status_code == 200 and sent == ["made", "render", "made"]
+    assert post(client, "/api/puzzle", photos / "chelsea.jpg", form, name="b.jpg"
+                ).status_code == 200 and sent == ["made", "render", "made"]
+    pv = post(client, "/api/preview", photos / "chelsea.jpg", form, name="b.jpg")
+    assert pv.status_code == 200 and sent == ["made", "render", "made", "render", "render"]
+    run_cli("make", photos / "chelsea.jpg", "-o", tmp_path / "cli.pdf", "--difficulty", "medium",
+            "--seed", "11", "--title", "Kept", "--json", tmp_path / "cli.json")
+    assert pdf.content == (tmp_path / "cli.pdf").read_bytes()
+    ref, out = json.loads((tmp_path / "cli.json").read_text()), js.json()
+    for d in (out, ref):
+        d.pop("timings")
+    ref["source"]["path"] = "chelsea.jpg"
+    assert out == ref
+
+
+def test_other_options_reuse_the_drawing_with_make_bytes(client, photos, tmp_path):
+    """A PDF laid out from a drawing the worker kept (another difficulty, page and jumps
+    than the preview's) is make's bytes with those options."""
+    base = {"seed": "5", "start": "60,60", "end": "390,240"}
+    assert post(client, "/api/preview", photos / "chelsea.jpg", base).status_code == 200
+    form = dict(base, difficulty="hard", page="letter", jumps="lift", level="3")
+    r = post(client, "/api/puzzle", photos / "chelsea.jpg", form)
+    assert r.status_code == 200, r.text
+    run_cli("make", photos / "chelsea.jpg", "-o", tmp_path / "cli.pdf", "--seed", "5",
+            "--start", "60,60", "--end", "390,240", "--difficulty", "hard", "--page", "letter",
+            "--jumps", "lift", "--level", "3")
+    assert r.content == (tmp_path / "cli.pdf").read_bytes()
+
+
+def test_mask_upload_equals_the_cli_and_is_keyed_by_its_bytes(client, photos, tmp_path):
+    """subject=mask with the picture as the file field mask: make's bytes with --subject
+    MASK; another mask for the same photo and options is other work, not the kept one."""
+    from PIL import Image
+    masks = []
+    for i, box in enumerate([(120, 60, 360, 290), (20, 20, 200, 200)]):
+        m = Image.new("L", (451, 300), 0)
+        m.paste(255, box)
+        masks.append(tmp_path / f"mask{i}.png")
+        m.save(masks[-1])
+    got = []
+    for m in masks:
+        r = client.post("/api/puzzle", data={"subject": "mask", "difficulty": "easy"},
+                        files={"photo": ("chelsea.jpg", (photos / "chelsea.jpg").read_bytes(),
+                                         "image/jpeg"),
+                               "mask": ("mask.png", m.read_bytes(), "image/png")})
+        assert r.status_code == 200, r.text
+        got.append(r.content)
+    run_cli("make", photos / "chelsea.jpg", "-o", tmp_path / "cli.pdf", "--subject", masks[1],
+            "--difficulty", "easy")
+    assert got[1] == (tmp_path / "cli.pdf").read_bytes() and got[0] != got[1]
+
+
+def test_enlarged_page_at_a_resolution(client, photos):
+    from PIL import Image
+    sizes = {}
+    for dpi in (100, 200):
+        r = post(client, f"/api/puzzle?format=png&page=1&dpi={dpi}", photos / "chelsea.jpg")
+        assert r.status_code == 200 and r.headers["content-type"] == "image/png", r.text
+        sizes[dpi] = Image.open(io.BytesIO(r.content)).size
+    assert [round(a / b, 2) for a, b in zip(sizes[200], sizes[100])] == [2.0, 2.0]
+    assert sizes[200][0] >= 1600                           # A4's 210 mm at 200 dpi
+    for bad in ("0", "301", "big", "-5"):
+        assert_error(post(client, f"/api/puzzle?format=png&dpi={bad}", photos / "chelsea.jpg"),
+                     400, "dpi", "30..300")
+
+
+def _outline_points(d):
+    return [tuple(map(float, p.split(","))) for part in re.split(r"[MZ]", d) if part
+            for p in part.split("L")]
+
+
+def test_subject_outline_once_per_photo(client, photos, monkeypatch):
+    """POST /api/subject: the found subject's outline in photo pixels, around its box; the
+    second ask of the photo, and a puzzle after it, find no subject again."""
+    sent = _jobs(client, monkeypatch)
+    r = post(client, "/api/subject", photos / "chelsea.jpg", {"difficulty": "easy"})
+    assert r.status_code == 200, r.text
+    out = r.json()
+    w, h = out["source"]["width"], out["source"]["height"]
+    x0, y0, x1, y1 = out["subject"]["bbox"]
+    pts = _outline_points(out["outline"])
+    assert len(pts) >= 8 and all(-1 <= x <= w + 1 and -1 <= y <= h + 1 for x, y in pts)
+    xs, ys = [p[0] for p in pts], [p[1] for p in pts]
+    slack = 0.02 * max(w, h) + 2             # the simplified outline, in photo pixels
+    assert abs(min(xs) - x0) < slack and abs(max(xs) - x1) < slack
+    assert abs(min(ys) - y0) < slack and abs(max(ys) - y1) < slack
+    again = post(client, "/api/subject", photos / "chelsea.jpg", {"difficulty": "hard"})
+    assert again.json() == out and sent == ["subject"]
+    key = client.app.state.cache
+    found = [v for k, v in key._data.items() if k[0] == "subject"]
+    assert found, "the subject is kept"
+    whole = post(client, "/api/subject", photos / "chelsea.jpg", {"subject": "all"})
+    assert whole.json()["outline"] == "" and sent == ["subject", "subject"]
+
+
+def test_made_uses_the_subject_given(photos, monkeypatch):
+    """A worker's job with the photo's subject found already does not look for it again."""
+    import pickle
+    from dotpuzzle import api
+    from dotpuzzle.web import options, work
+    path, opts = str(photos / "chelsea.jpg"), options.parse({"difficulty": "easy"})
+    found, _ = work.subject(path, "chelsea.jpg", opts, WORK)
+    monkeypatch.setattr(work, "_DRAWINGS", {})
+    ref = work.made(path, "chelsea.jpg", opts, WORK)
+    monkeypatch.setattr(work, "_DRAWINGS", {})
+
+    def never(*a, **k):
+        raise AssertionError("the subject was looked for again")
+    monkeypatch.setattr(api, "photo_subject", never)
+    out = work.made(path, "chelsea.jpg", opts, WORK, found=found)
+    assert out["pdf"] == ref["pdf"] and out["subject"] is None
+    assert pickle.loads(ref["subject"]).bbox == pickle.loads(found).bbox
+
+
+def test_store_is_bounded_and_shares_a_job():
+    import asyncio
+    from dotpuzzle.web.cache import Cache
+    c = Cache(max_bytes=100)
+    for i in range(5):
+        c.put(i, f"v{i}", 30)
+    assert list(c._data) == [2, 3, 4] and c.bytes == 90          # the oldest dropped
+    c.get(2)
+    c.put(5, "v5", 30)
+    assert list(c._data) == [4, 2, 5] and c.bytes <= 100          # least recently used
+    c.put(6, "huge", 101)
+    assert 6 not in c and c.bytes == 90
+
+    async def go():
+        made = []
+
+        async def make():
+            made.append(1)
+            await asyncio.sleep(0.05)
+            return "x", 10
+        a, b = await asyncio.gather(c.get_or_make("k", make), c.get_or_make("k", make))
+        assert (a, b, len(made)) == ("x", "x", 1)
+        assert await c.get_or_make("k", make) == "x" and len(made) == 1
+
+        async def gone():
+            await asyncio.sleep(0.05)
+            raise ClientGone
+        first = asyncio.ensure_future(c.get_or_make("g", gone))
+        await asyncio.sleep(0)
+        assert await c.get_or_make("g", make) == "x"              # made for the one left
+        with pytest.raises(ClientGone):
+            await first
+    asyncio.run(go())
+
+
+def test_cli_refuses_an_unprintable_title(photos, tmp_path, capsys):
+    out = tmp_path / "cat.pdf"
+    assert cli(["make", str(photos / "chelsea.jpg"), "-o", str(out), "--title", "Cat \U0001F431",
+                "--work-size", str(WORK)]) == 2
+    err = capsys.readouterr().err
+    assert err == ("dotpuzzle: --title Cat \U0001F431: the page's font cannot print "
+                   "\U0001F431 (U+1F431); leave it out\n")
+    assert not out.exists()
+    from dotpuzzle.drawing.fonts import unprintable
+    assert unprintable("Zoë's café, 5 €\t\u0416") == ["\t", "\u0416"]
+    from dotpuzzle.api import default_title
+    assert default_title("\U0001F431 my_cat.jpg") == "My Cat"        # left out, not a box
+    assert default_title("\U0001F431.jpg") == "Connect the dots"
+
+
 def test_set_equals_batch_all_levels(client, photos, tmp_path):
     r = post(client, "/api/set", photos / "chelsea.jpg", {"book_title": "Cats"})
     assert r.status_code == 200, r.text
@@ -292,6 +490,29 @@ def test_set_equals_batch_all_levels(client, photos, tmp_path):
     run_cli("batch", photos / "chelsea.jpg", "-o", tmp_path / "out", "--all-levels", "--book",
             tmp_path / "set.pdf", "--book-title", "Cats", "--jobs", "1")
     assert r.content == (tmp_path / "set.pdf").read_bytes()
+
+
+def test_set_after_a_preview_traces_once(photos, tmp_path, monkeypatch):
+    """The set laid out from the drawing a preview left in the worker: no trace again, and
+    still the bytes of batch --all-levels --book."""
+    from dotpuzzle import api
+    from dotpuzzle.web import options, work
+    traced = []
+    trace = api.trace
+    monkeypatch.setattr(api, "trace", lambda *a, **k: traced.append(1) or trace(*a, **k))
+    monkeypatch.setattr(work, "_DRAWINGS", {})
+    path, form = str(photos / "chelsea.jpg"), {"seed": "2", "jumps": "lift"}
+    opts = options.parse(form)
+    work.preview(path, "chelsea.jpg", opts, WORK)
+    (tmp_path / "req").mkdir()
+    data = work.puzzle_set(path, "chelsea.jpg", options.parse(form, known=options.FIELDS +
+                                                                 options.BOOK_FIELDS), WORK,
+                           tmp_path / "req", "Cats", True)
+    assert len(traced) == (1 if work.cache_applies() else 2)
+    run_cli("batch", photos / "chelsea.jpg", "-o", tmp_path / "out", "--all-levels", "--book",
+            tmp_path / "set.pdf", "--book-title", "Cats", "--cover", "--seed", "2", "--jumps",
+            "lift", "--jobs", "1")
+    assert data == (tmp_path / "set.pdf").read_bytes()
 
 
 def _book_files(photos):
@@ -329,6 +550,9 @@ def test_book_refusals(client, photos):
     assert last["status"] == 400 and "no photo could be made" in last["error"]
     assert_error(client.post("/api/book", files=_book_files(photos), data={"dots": "3"}), 400,
                  "dots")
+    assert_error(client.post("/api/book", files=_book_files(photos),
+                             data={"book_title": "Pets \U0001F436"}), 400, "book_title",
+                 "cannot print")
 
 
 # -- bad inputs ------------------------------------------------------------------------------
@@ -344,7 +568,7 @@ def _png_header_only(w, h):
 
 BAD_PHOTOS = [
     ("empty.jpg", b"", "empty file"),
-    ("notes.jpg", b"hello, not a photo", "not an image"),
+    ("notes.jpg", b"hello, not a photo", "not an image file dotpuzzle can read"),
     ("bomb.png", _png_header_only(20000, 20000), "megapixels"),
     ("IMG_0001.HEIC", b"\0\0\0\x18ftypheic\0\0\0\0mif1heic" + b"\0" * 200, "HEIC"),
 ]
@@ -356,13 +580,15 @@ def test_bad_photos_are_refused(client, name, data, words):
     body = assert_error(r, 400, "photo", words)
     assert body["error"].startswith(name) or words == "empty file"
     assert "/" not in body["error"].split(":")[0], "no server path in the message"
+    assert "Pillow" not in body["error"] and "PIL" not in body["error"], "plain words"
     assert client.get("/healthz").text == "ok"
 
 
 def test_truncated_photo_is_refused(client, photos):
     data = (photos / "chelsea.jpg").read_bytes()[:3000]
     assert_error(client.post("/api/puzzle", files={"photo": ("cut.jpg", data, "image/jpeg")}),
-                 400, "photo", "cut.jpg: ")
+                 400, "photo",
+                 "cut.jpg: (the photo is damaged|not an image file dotpuzzle can read)")
 
 
 BAD_OPTIONS = [
@@ -386,6 +612,7 @@ BAD_OPTIONS = [
     ({"seed": "x"}, "seed", "whole number"),
     ({"seed": "-5"}, "seed", "0 or more"),
     ({"title": "t" * 201}, "title", "200"),
+    ({"title": "Our cat \U0001F431"}, "title", "cannot print \U0001F431 \\(U\\+1F431\\)"),
     ({"work_size": "0"}, "work_size", "unknown field"),
 ]
 
@@ -468,8 +695,8 @@ def test_time_limit_stops_and_replaces_the_worker(client, photos):
     pool = client.app.state.pool
     before, replaced, limit = set(pool.pids), pool.replaced, pool.timeout
     pool.timeout = 0.05
-    try:
-        r = post(client, "/api/puzzle", photos / "chelsea.jpg")
+    try:            # options no request made before: the work is not in the server's store
+        r = post(client, "/api/puzzle", photos / "chelsea.jpg", {"seed": "77"})
     finally:
         pool.timeout = limit
     assert_error(r, 503, None, "longer than")
@@ -648,7 +875,9 @@ def test_slow_uploads_hold_no_worker_and_are_cut_at_the_time_limit(live, photos)
 
     async def quick(name, *args, **kw):       # a worker's real job, without the engine's
         ran.append(name)                      # first compile (a minute on a loaded machine)
-        return {"job": name, "slept": await real_run("sleep", 0)}
+        slept = await real_run("sleep", 0)    # what work.made gives, its JSON this one
+        return {"pdf": b"", "json": {"job": name, "slept": slept}, "summary": {}, "pages": {},
+                "puzzle": b"", "subject": None}
     pool.run = quick
     body, boundary = _multipart((photos / "chelsea.jpg").read_bytes())
     slow = []
@@ -676,7 +905,7 @@ def test_slow_uploads_hold_no_worker_and_are_cut_at_the_time_limit(live, photos)
                        files={"photo": ("chelsea.jpg", (photos / "chelsea.jpg").read_bytes(),
                                         "image/jpeg")}, data={"dots": "20"})
         assert r.status_code == 200, r.text
-        assert r.json() == {"job": "puzzle", "slept": 0} and ran == ["puzzle"]
+        assert r.json() == {"job": "made", "slept": 0} and ran == ["made"]
         answers = [_answer(s) for s in slow]
         for s in slow:                          # and the connection closed: not read on
             with contextlib.suppress(ConnectionResetError):

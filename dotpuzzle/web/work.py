@@ -8,6 +8,7 @@ Importing this module loads the engine (the pool's fork server preloads it).
 from __future__ import annotations
 
 import contextlib
+import pickle
 import time
 from pathlib import Path
 
@@ -43,11 +44,15 @@ def _named(e: InputError, path, name) -> InputError:
 
 
 def refusal(path, name, e: InputError) -> InputError:
-    """Why a photo was refused, in the client's words (HEIC said plainly)."""
+    """Why a photo was refused, in the client's words: HEIC said plainly, and a damaged
+    one without the decoder's own words (the loader's "cannot decode image (...)")."""
     if UNREADABLE in e.message and is_heif(path):
         return InputError(f"{name}: this is a HEIC photo (an iPhone's own format), which "
                           "cannot be read here; save it as JPEG (on the iPhone: Settings, "
                           "Camera, Formats, Most Compatible) and try again")
+    if "cannot decode image" in e.message:
+        return InputError(f"{name}: the photo is damaged or cut short; save it again or "
+                          "choose another")
     return _named(e, path, name)
 
 
@@ -121,39 +126,122 @@ def _digest(path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def _preview_make(path, name, opts, work_size, mask=None):
-    """As :func:`_make`, but a photo traced with the same tracing options is not traced
-    again, nor its subject found again: a preview after a change of difficulty, level, page,
-    title or jumps only lays out."""
-    kw = _options.make_kwargs(opts, mask)
-    if not cache_applies() or set(kw) - _CACHED_MAKE:
-        return _make(path, name, opts, work_size, mask)
+def _traced(path, name, work_size, kw):
+    """The worker's drawing of the photo for these tracing options (traced on a miss) and
+    the subjects found on it so far."""
     key = (_digest(path), name, work_size, repr(kw["params"]), kw["start"], kw["end"])
-    subject, model = kw.get("subject", "auto"), kw.get("subject_model")
-    skey = ("mask", _digest(mask)) if mask and opts.subject == "mask" else subject
-    skey = (skey, None if model is None else (model.name, model.path))
     forget()
     if key not in _DRAWINGS:
-        drawing, pz = _make(path, name, opts, work_size, mask)
-        _DRAWINGS[key] = (drawing, {skey: drawing.subject}, time.monotonic())
+        t0 = time.perf_counter()
+        photo = load(path, name, work_size)
+        t_load = time.perf_counter() - t0
+        api.check_subject(photo, kw.get("subject", "auto"))   # refused before the trace
+        try:
+            drawing = api.trace(photo, kw["params"], _floats(kw["start"]), _floats(kw["end"]),
+                                work_size)
+        except InputError as e:
+            raise _named(e, path, name) from None
+        drawing.timings["load"] = t_load
+        _DRAWINGS[key] = (drawing, {}, time.monotonic())
         while len(_DRAWINGS) > _KEEP:
             del _DRAWINGS[next(iter(_DRAWINGS))]
-        return drawing, pz
+    return _DRAWINGS[key]
+
+
+def _floats(xy):
+    return None if xy is None else tuple(float(v) for v in xy)
+
+
+def _preview_make(path, name, opts, work_size, mask=None, found=None):
+    """What :func:`api.make` does, but a photo traced with the same tracing options is not
+    traced again, nor its subject found again: a preview after a change of difficulty,
+    level, page, title or jumps only lays out. ``found`` is the subject already found for
+    this photo and subject option (by :func:`subject` or an earlier job): it is used as is.
+
+    Returns the drawing, the puzzle and the subject found (before any fallback for the
+    dots, as ``photo_subject`` gives it)."""
+    kw = _options.make_kwargs(opts, mask)
+    if not cache_applies() or set(kw) - _CACHED_MAKE:
+        drawing, pz = _make(path, name, opts, work_size, mask)
+        return drawing, pz, None
+    tpl = api.check_make_options(work_size=work_size, **kw)      # before any work, as make
+    drawing, subjects, _ = _traced(path, name, work_size, kw)
     # what api.make does after trace (the tests hold the two paths to the same bytes)
     import dataclasses
-    drawing, subjects, _ = _DRAWINGS[key]
-    m = opts.make
-    tpl = api.check_make_options(work_size=work_size, **kw)
-    if skey not in subjects:
-        subjects[skey] = api.photo_subject(drawing.photo, subject,
-                                           api.model_for(model, subject),
-                                           method=drawing.params.subject_method)
-    found = subjects[skey]
+    found = _found(drawing, subjects, opts, kw, mask, found)
     drawing = dataclasses.replace(drawing, subject=found)
+    m = opts.make
     title = m["title"] if m["title"] is not None else api.default_title(name)
     return drawing, api.make_puzzle(drawing, m["level"], m["dots"], m["difficulty"], tpl, title,
                                     m["page"], m["seed"], orientation=m["orientation"],
-                                    subject=found, jumps=kw.get("jumps", "draw"))
+                                    subject=found, jumps=kw.get("jumps", "draw")), found
+
+
+def _found(drawing, subjects, opts, kw, mask, found):
+    """The subject of the drawing's photo for these options: kept, given (pickled), or
+    found now (and kept)."""
+    subject, model = kw.get("subject", "auto"), kw.get("subject_model")
+    skey = ("mask", _digest(mask)) if mask and opts.subject == "mask" else subject
+    skey = (skey, None if model is None else (model.name, str(model.path)))
+    if found is not None:
+        subjects.setdefault(skey, pickle.loads(found))
+    if skey not in subjects:
+        t0 = time.perf_counter()
+        subjects[skey] = _photo_subject(drawing.photo, subject, model,
+                                        drawing.params.subject_method)
+        drawing.timings["subject"] = time.perf_counter() - t0
+    return subjects[skey]
+
+
+def _photo_subject(photo, subject, model=None, method="model"):
+    """api.photo_subject as api.make calls it: the options' subject model (None: the
+    shipped one) and the parameters' subject method."""
+    return api.photo_subject(photo, subject, api.model_for(model, subject), method=method)
+
+
+def _summary(out, pz) -> dict:
+    """What the page shows beside the previews, from make's --json object."""
+    summary = {k: out[k] for k in ("source", "level", "levels", "title") if k in out}
+    summary["dots"] = len(out["dots"])
+    summary["template"] = out["page"].get("template")
+    summary["page_mm"] = out["page"]["size_mm"]
+    if "subject" in out:
+        summary["subject"] = dict(out["subject"])
+        reason = (getattr(pz, "subject", None) or {}).get("reason")
+        if reason:
+            summary["subject"]["reason"] = reason
+    summary["stats"] = {k: out["stats"][k] for k in ("fidelity_p95_mm", "path_length")
+                        if k in out["stats"]}
+    summary["engine_takes"] = {k: _options.engine_takes(k) for k in ("subject", "jumps")}
+    return summary
+
+
+def made(path, name, opts, work_size, mask=None, found=None, dpi=PREVIEW_DPI, mask_name=None):
+    """Everything the page asks of one photo and options, made once (the server keeps it,
+    web/cache.py): the PDF (make's bytes), make's ``--json`` object, both pages as PNG at
+    ``dpi`` with the summary the page shows, the puzzle itself (for pages at other
+    resolutions: :func:`render`) and the subject found (for the next options' jobs)."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    given = found is not None
+    with mask_named(mask, mask_name):
+        drawing, pz, found = _preview_make(path, name, opts, work_size, mask, found)
+    t1 = time.perf_counter()
+    pdf = pdf_bytes(pz)
+    drawing.timings["pdf"] = time.perf_counter() - t1
+    out = api.result_json(drawing, puzzle=pz)
+    summary = _summary(out, pz)
+    pages = (png_bytes(pz, dpi), png_bytes(pz, dpi, key=True))
+    summary["seconds"] = round(time.perf_counter() - t0, 3)
+    summary["cpu_seconds"] = round(time.process_time() - c0, 3)    # every thread's
+    return {"pdf": pdf, "json": out, "summary": summary,
+            "pages": {(1, dpi): pages[0], (2, dpi): pages[1]}, "puzzle": pickle.dumps(pz),
+            "subject": None if given or found is None else pickle.dumps(found)}
+
+
+def render(pz: bytes, page=1, dpi=PNG_DPI) -> bytes:
+    """A page of a puzzle already made (pickled, as :func:`made` gives it), as PNG
+    (``page`` 2: the answer key)."""
+    return png_bytes(pickle.loads(pz), dpi, key=page == 2)
 
 
 def puzzle(path, name, opts, work_size, fmt="pdf", page=1, mask=None, mask_name=None):
@@ -172,26 +260,50 @@ def puzzle(path, name, opts, work_size, fmt="pdf", page=1, mask=None, mask_name=
 
 def preview(path, name, opts, work_size, mask=None, dpi=PREVIEW_DPI, mask_name=None):
     """Both pages as PNG and what the page shows beside them."""
-    t0, c0 = time.perf_counter(), time.process_time()
-    with mask_named(mask, mask_name):
-        drawing, pz = _preview_make(path, name, opts, work_size, mask)
-    out = api.result_json(drawing, puzzle=pz)
-    summary = {k: out[k] for k in ("source", "level", "levels", "title") if k in out}
-    summary["dots"] = len(out["dots"])
-    summary["template"] = out["page"].get("template")
-    summary["page_mm"] = out["page"]["size_mm"]
-    if "subject" in out:
-        summary["subject"] = dict(out["subject"])
-        reason = (getattr(pz, "subject", None) or {}).get("reason")
-        if reason:
-            summary["subject"]["reason"] = reason
-    summary["stats"] = {k: out["stats"][k] for k in ("fidelity_p95_mm", "path_length")
-                        if k in out["stats"]}
-    summary["engine_takes"] = {k: _options.engine_takes(k) for k in ("subject", "jumps")}
-    pages = (png_bytes(pz, dpi), png_bytes(pz, dpi, key=True))
-    summary["seconds"] = round(time.perf_counter() - t0, 3)
-    summary["cpu_seconds"] = round(time.process_time() - c0, 3)    # every thread's
-    return summary, pages
+    out = made(path, name, opts, work_size, mask, dpi=dpi, mask_name=mask_name)
+    return out["summary"], (out["pages"][(1, dpi)], out["pages"][(2, dpi)])
+
+
+def subject(path, name, opts, work_size, mask=None, found=None, mask_name=None):
+    """The subject of the photo for these options (or ``found``, already found) and its
+    outline for the page: the :class:`~dotpuzzle.subject.find.Subject`, pickled (the server
+    passes it to the next jobs of the photo, so that its mask is found once) and a dict:
+    the photo's size, the subject's box, fallback and reason (as make's --json says them)
+    and ``outline``, an SVG path in the photo's own pixels."""
+    photo = load(path, name, work_size)
+    if found is None:
+        kw = _options.make_kwargs(opts, mask)
+        with mask_named(mask, mask_name):
+            found = pickle.dumps(_photo_subject(photo, kw.get("subject", "auto"),
+                                                kw.get("subject_model"),
+                                                kw["params"].subject_method))
+    subj = pickle.loads(found)
+    out = {"source": {"width": photo.width, "height": photo.height},
+           "subject": api.subject_json(subj, photo), "outline": outline(subj.mask, photo)}
+    method = getattr(subj, "method", None)
+    if method:
+        out["subject"]["method"] = method
+    return found, out
+
+
+def outline(mask, photo, tolerance=1.5, keep=8) -> str:
+    """The mask's outline as an SVG path in the photo's own pixels: its ``keep`` longest
+    boundaries (marching squares), each simplified to within ``tolerance`` working pixels
+    (Douglas-Peucker)."""
+    import numpy as np
+    from skimage.measure import approximate_polygon, find_contours
+    if mask.all() or not mask.any():
+        return ""
+    padded = np.pad(mask, 1).astype(np.uint8)            # a boundary on the edge closes
+    rings = sorted(find_contours(padded, 0.5), key=len, reverse=True)[:keep]
+    parts = []
+    for ring in rings:
+        ring = approximate_polygon(ring, tolerance)
+        if len(ring) < 3:
+            continue
+        xy = photo.to_source(np.clip(ring[:, ::-1] - 1.0, 0, None))
+        parts.append("M" + "L".join(f"{x:.1f},{y:.1f}" for x, y in xy) + "Z")
+    return "".join(parts)
 
 
 def _batch_job(path, name, opts, work_size, key, all_levels=False):
@@ -236,14 +348,41 @@ def book_pdf(folder, keys, title, cover):
     return out.read_bytes()
 
 
-def puzzle_set(path, name, opts, work_size, folder, title, cover, mask=None):
-    """One photo at every detail level, easy to hard, sharing their ends: ``batch
-    --all-levels --book``."""
-    from ..batch import make_one
+def puzzle_set(path, name, opts, work_size, folder, title, cover, mask=None, found=None):
+    """One photo at every detail level, easy to hard, sharing their ends: the bytes of
+    ``batch --all-levels --book``. Laid out from the worker's drawing of the photo and its
+    subject (``found``) when it has them, as :func:`made` does; else made by batch."""
+    kw = _options.make_kwargs(opts, mask)
     job = _batch_job(path, name, opts, work_size, "set", all_levels=True)
-    outcomes = make_one(job, str(folder), force=True)
-    _made(outcomes, path, name)
-    return book_pdf(folder, [o.name for o in outcomes], title, cover)
+    if not cache_applies() or set(kw) - _CACHED_MAKE or opts.subject == "mask":
+        from ..batch import make_one
+        outcomes = make_one(job, str(folder), force=True)
+        _made(outcomes, path, name)
+        return book_pdf(folder, [o.name for o in outcomes], title, cover)
+    return _set_from_drawing(path, name, opts, work_size, kw, job, title, cover, found)
+
+
+def _set_from_drawing(path, name, opts, work_size, kw, job, title, cover, found):
+    """What batch's make_files and write_book do for an ``all_levels`` job, from the kept
+    drawing: the same plans, the puzzles through their sidecar's dict, the book."""
+    import json
+    from ..batch.pool import _plans
+    from ..puzzle.book import book_bytes
+    from ..puzzle.layout import puzzle_from_dict, puzzle_to_dict
+    tpl = api.check_make_options(work_size=work_size, **kw)
+    drawing, subjects, _ = _traced(path, name, work_size, kw)
+    subject = _found(drawing, subjects, opts, kw, None, found)
+    plans, span = _plans(job, drawing, tpl)
+    puzzles = []
+    for _, level, difficulty, t in plans:
+        try:
+            pz = api.make_puzzle(drawing, level, job.dots, difficulty, tpl, t, job.page,
+                                 job.seed, span=span, orientation=job.orientation,
+                                 subject=subject, jumps=kw.get("jumps", "draw"))
+        except InputError as e:
+            raise refusal(path, name, e) from None
+        puzzles.append(puzzle_from_dict(json.loads(json.dumps(puzzle_to_dict(pz)))))
+    return book_bytes(puzzles, title, cover)[0]
 
 
 def warm_up(models=()):
@@ -275,5 +414,6 @@ def crash():
     os._exit(3)
 
 
-JOBS = {"puzzle": puzzle, "preview": preview, "puzzle_set": puzzle_set, "book_item": book_item,
+JOBS = {"puzzle": puzzle, "preview": preview, "made": made, "render": render,
+        "subject": subject, "puzzle_set": puzzle_set, "book_item": book_item,
         "book_pdf": book_pdf, "sleep": sleep, "crash": crash}
