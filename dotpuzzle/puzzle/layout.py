@@ -695,10 +695,11 @@ def _numbers(q, idx, sizes, lay, g: _Geometry, printed, seed, unread=False):
 # smallest is
 CROWDED = 0.08
 
-#: At most this share of the numbers (and at least one) may find no place that reads as their
-#: own at a size, their dots dropped (:func:`_shape_puzzle`) rather than every number printed
-#: smaller: one dot crowded by four others took a hard puzzle's 150 numbers from 12 pt to 7
-UNREAD_SHARE = 0.04
+#: At most this share of the numbers may find no place that reads as their own at a size,
+#: their dots dropped (:func:`_shape_puzzle`) rather than every number printed smaller. Off
+#: (0): ``shape`` keeps exactly K dots where it can. At 0.02, one dot crowded by four others
+#: no longer took a hard puzzle's 150 numbers from 12 pt to 7 (docs/benchmarks.md section 16)
+UNREAD_SHARE = 0.0
 
 
 def _fit_labels(q, idx, lay, g: _Geometry, template: Template, seed, printed=None,
@@ -707,13 +708,15 @@ def _fit_labels(q, idx, lay, g: _Geometry, template: Template, seed, printed=Non
     down to :data:`MIN_LABEL_PT`, until all are placed and at most 2% lie on the hidden line
     (or on the ``printed`` points, default the line ``q``); or until the only ones unplaced
     are a few (:data:`UNREAD_SHARE`) that find no place reading as their own, whose dots can
-    go (not the ends, nor the ``fixed`` ones). Returns the boxes, which were placed, the size
-    and how many numbers are unplaced or on the line."""
+    go (not the ends, nor the ``fixed`` ones: marked jumps, and so the dots before them).
+    Returns the boxes, which were placed, the size and how many numbers are unplaced or on
+    the line."""
     fpt = template.label_font_pt if start_pt is None else start_pt
     printed = q if printed is None else printed
     x0, y0, x1, y1 = lay.picture
     room = CROWDED * (x1 - x0) * (y1 - y0)
     keep = np.zeros(len(idx), bool) if fixed is None else np.array(fixed, bool)
+    keep |= np.append(keep[1:], False)      # a marked jump's dot and the one before it stay
     keep[[0, -1]] = True
     best = None
     while True:
@@ -729,7 +732,7 @@ def _fit_labels(q, idx, lay, g: _Geometry, template: Template, seed, printed=Non
         if (~placed).sum() == 0 and clear or fpt <= MIN_LABEL_PT:
             break
         if clear and np.array_equal(~placed, unread) and not (unread & keep).any() \
-                and unread.sum() <= max(1, UNREAD_SHARE * len(idx)):
+                and 0 < unread.sum() <= UNREAD_SHARE * len(idx):
             return boxes, placed, fpt, bad
         fpt = max(MIN_LABEL_PT, round(fpt * 0.85, 2))
     return best[1], best[2], best[3], best[0]
