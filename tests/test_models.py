@@ -77,7 +77,7 @@ def _closed_port():
 
 def test_known_model_is_downloaded_once_into_the_cache(tiny):
     entry, cache, hits = tiny
-    assert zoo.available() == ["u2netp-d3"]               # nothing downloaded yet
+    assert zoo.available() == ["u2netp"]               # nothing downloaded yet
     m = zoo.resolve_model("tiny")
     assert hits == ["/models/tiny.onnx"]
     assert m.name == "tiny" and m.sha256 == entry.sha256 and m.size == 320
@@ -155,7 +155,7 @@ def test_unknown_name_names_the_known():
     with pytest.raises(UsageError) as e:
         zoo.check_model("u2net-large")
     assert e.value.param == "subject_model"
-    assert "isnet-general-use, u2netp, u2netp-d3" in e.value.message
+    assert "isnet-general-use, u2net, u2netp" in e.value.message
 
 
 def test_the_table_is_the_published_one():
@@ -165,11 +165,12 @@ def test_the_table_is_the_published_one():
     assert zoo.KNOWN["u2netp"].sha256.startswith("309c8469") and zoo.KNOWN["u2netp"].size == 320
     isnet = zoo.KNOWN["isnet-general-use"]
     assert (isnet.size, isnet.mean, isnet.std) == (1024, (0.5,) * 3, (1.0,) * 3)
-    assert zoo.resolve_model(None) == zoo.resolve_model("") == zoo.resolve_model("u2netp-d3") \
+    assert zoo.resolve_model(None) == zoo.resolve_model("") == zoo.resolve_model("u2netp") \
         == shipped
     assert zoo.model_identity(None) is None and zoo.model_identity(shipped.path) is None
-    assert zoo.model_identity("u2netp") == zoo.model_identity(" U2NetP ") == \
-        ("u2netp", zoo.KNOWN["u2netp"].sha256)
+    assert zoo.model_identity("u2netp") is None            # the shipped one, by its name
+    assert zoo.model_identity("u2net") == zoo.model_identity(" U2Net ") == \
+        ("u2net", zoo.KNOWN["u2net"].sha256)
 
 
 def test_onnx_file_is_checked(tmp_path):
@@ -177,7 +178,7 @@ def test_onnx_file_is_checked(tmp_path):
     shutil.copy(zoo.shipped_model().path, copy)
     m = zoo.resolve_model(str(copy))
     # known by its sha256: the shipped model's name, its input side read from the file
-    assert (m.name, m.size, m.mean) == ("u2netp-d3", 320, zoo.IMAGENET_MEAN)
+    assert (m.name, m.size, m.mean) == ("u2netp", 320, zoo.IMAGENET_MEAN)
     (tmp_path / "mine.json").write_text(json.dumps({"mean": [0.5, 0.5, 0.5], "std": [1, 1, 1]}))
     zoo._file_model.cache_clear()
     m = zoo.resolve_model(str(copy))
@@ -247,7 +248,7 @@ def test_make_with_a_downloaded_model_and_a_model_file(served, tmp_path, capsys)
     assert rc == 0, err
     assert out.read_bytes() == default
     # known by its sha256
-    assert json.loads((tmp_path / "j").read_text())["subject"]["method"] == "model:u2netp-d3"
+    assert json.loads((tmp_path / "j").read_text())["subject"]["method"] == "model:u2netp"
 
 
 def _refused(argv, capsys, tmp_path, *words):
@@ -265,7 +266,7 @@ def _refused(argv, capsys, tmp_path, *words):
 def test_make_refuses_bad_models(served, tmp_path, capsys, monkeypatch):
     cache, hits = served
     _refused(MAKE + ["--subject-model", "u2net-huge"], capsys, tmp_path,
-             "unknown model", "isnet-general-use, served, u2netp, u2netp-d3")
+             "unknown model", "isnet-general-use, served, u2net, u2netp")
     notonnx = tmp_path / "notes.onnx"
     notonnx.write_text("hello")
     _refused(MAKE + ["--subject-model", notonnx], capsys, tmp_path, "not an ONNX model")
@@ -311,15 +312,17 @@ def test_manifest_column_and_fingerprint(served, tmp_path):
     # shipped one, by name or as a file, is the default's
     base = Job(photo="a.jpg", name="a")
     keys = {Job(photo="a.jpg", name="a", subject_model=s).key()
-            for s in ("served", "u2netp", "isnet-general-use")}
+            for s in ("served", "u2net", "isnet-general-use")}
     assert len(keys) == 3 and base.key() not in keys
-    assert Job(photo="a.jpg", name="a", subject_model="u2netp-d3").key() == base.key()
+    assert Job(photo="a.jpg", name="a", subject_model="u2netp").key() == base.key()
     assert Job(photo="a.jpg", name="a", subject_model=zoo.shipped_model()).key() == base.key()
     mine = zoo.SubjectModel("mine", str(tmp_path / "mine.onnx"), 320, (0.5,) * 3, (1.0,) * 3)
     assert Job(photo="a.jpg", name="a", subject_model=mine).key() != base.key()   # the web's
     assert Job(photo="a.jpg", name="a", subject_model=str(other)).key() == base.key()
     tweaked = tmp_path / "tweaked.onnx"
-    tweaked.write_bytes(other.read_bytes()[:-1] + b"\x00")
+    data = bytearray(other.read_bytes())
+    data[len(data) // 2] ^= 1                            # a weight's bit: still a model
+    tweaked.write_bytes(bytes(data))
     assert Job(photo="a.jpg", name="a", subject_model=str(tweaked)).key() != base.key()
 
 
@@ -347,8 +350,8 @@ def test_web_form_names_only_models_already_here(served):
     from dotpuzzle.web import options as opt
     cache, hits = served
     assert opt.parse({}).subject_model is None
-    assert opt.parse({"subject_model": "u2netp-d3"}).subject_model == "u2netp-d3"
-    for name in ("served", "u2netp", "/etc/passwd", "x.onnx"):      # not here: no download
+    assert opt.parse({"subject_model": "u2netp"}).subject_model == "u2netp"
+    for name in ("served", "u2net", "/etc/passwd", "x.onnx"):       # not here: no download
         with pytest.raises(UsageError, match="not a model on this server") as e:
             opt.parse({"subject_model": name})
         assert e.value.param == "subject_model"
@@ -371,11 +374,11 @@ def test_serve_with_a_model_lists_it_and_refuses_others(served, tmp_path):
     with TestClient(app) as client:
         got = client.get("/api/options").json()
         assert got["subject_model"] == "served"
-        assert got["subject_models"] == ["served", "u2netp-d3"]
+        assert got["subject_models"] == ["served", "u2netp"]
         r = client.post("/api/puzzle", files={"photo": ("cat.jpg", b"x" * 100, "image/jpeg")},
                         data={"subject_model": "isnet-general-use"})
     assert r.status_code == 400 and r.json()["field"] == "subject_model"
-    assert "choose served, u2netp-d3" in r.json()["error"] and len(hits) == 1
+    assert "choose served, u2netp" in r.json()["error"] and len(hits) == 1
 
 
 def test_a_downloaded_model_runs(served):

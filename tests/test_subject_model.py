@@ -30,7 +30,7 @@ def test_saliency_of_a_real_photo(chelsea):
     assert sal.shape == chelsea.shape[:2] and sal.dtype == np.float32
     assert sal.min() == 0.0 and sal.max() == pytest.approx(1.0, abs=1e-3)
     s = find_subject(chelsea)
-    assert s.method == "model:u2netp-d3" and s.mode == "auto" and not s.fallback
+    assert s.method == "model:u2netp" and s.mode == "auto" and not s.fallback
     assert s.mask[100:200, 150:300].all()                       # the cat's face
     for corner in (s.mask[:30, :30], s.mask[:30, -30:], s.mask[-30:, :30], s.mask[-30:, -30:]):
         assert not corner.any()
@@ -42,7 +42,7 @@ def test_a_disc_on_texture_is_found_by_the_model():
     disc = _disc(210, 140, 60)
     img[disc] = (0.95, 0.85, 0.3)
     s = find_subject(img)
-    assert s.method == "model:u2netp-d3" and not s.fallback
+    assert s.method == "model:u2netp" and not s.fallback
     assert _iou(s.mask, disc) > 0.9
 
 
@@ -69,7 +69,7 @@ def test_rect_is_the_model_on_the_box():
     img[right] = (0.95, 0.85, 0.3)
     box = (230, 80, 370, 220)
     s = find_subject(img, "rect", rect=box)
-    assert s.mode == "rect" and s.method == "model:u2netp-d3" and not s.fallback
+    assert s.mode == "rect" and s.method == "model:u2netp" and not s.fallback
     x0, y0, x1, y1 = s.bbox
     assert box[0] <= x0 and box[1] <= y0 and x1 <= box[2] and y1 <= box[3]
     assert _iou(s.mask, right) > 0.85 and not (s.mask & left).any()
@@ -179,7 +179,7 @@ def test_subject_json_says_the_method(chelsea):
     assert "model" in inspect.signature(photo_subject).parameters
     photo = Photo("chelsea.png", chelsea.shape[1], chelsea.shape[0], chelsea)
     out = subject_json(photo_subject(photo, "auto"), photo)
-    assert out["method"] == "model:u2netp-d3" and out["mode"] == "auto"
+    assert out["method"] == "model:u2netp" and out["mode"] == "auto"
     out = subject_json(photo_subject(photo, "auto", method="saliency"), photo)
     assert out["method"] == "saliency"
     assert subject_json(None, photo)["method"] == "all"

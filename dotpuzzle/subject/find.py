@@ -208,8 +208,8 @@ def model_mask(image: np.ndarray, model: SubjectModel, rect=None) -> tuple[np.nd
     ``auto`` (``rect`` None): the saliency of the whole image, then of the first mask's box
     grown by ``ZOOM_MARGIN`` (the model sees the subject at its full input size, so its
     outline is finer), the two averaged (the zoomed pass counting 0 outside its box),
-    thresholded at ``THRESHOLD`` and cleaned (:func:`.clean_mask`); judged by the first
-    pass's confidence (:func:`.judge_saliency`). ``rect``: the saliency of the rectangle
+    thresholded at ``THRESHOLD`` and cleaned (:func:`.clean_mask`); judged by both
+    passes' confidence together (:func:`.judge_saliency`). ``rect``: the saliency of the rectangle
     grown by ``RECT_MARGIN``, the mask inside the rectangle (the verdict is not used).
     """
     h, w = image.shape[:2]
@@ -223,14 +223,18 @@ def model_mask(image: np.ndarray, model: SubjectModel, rect=None) -> tuple[np.nd
         return found, judge(found)
     sal, peak = learned.model_saliency(image, model, peak=True)
     first = clean_mask(sal >= THRESHOLD)
-    verdict = judge_saliency(sal, first, peak, THRESHOLD)
     if not first.any():
-        return first, verdict
+        return first, judge_saliency(sal, first, peak, THRESHOLD)
     ys, xs = np.nonzero(first)
     ys, xs = _grown((xs.min(), ys.min(), xs.max() + 1, ys.max() + 1), ZOOM_MARGIN, h, w)
     zoomed = np.zeros((h, w), np.float32)
     zoomed[ys, xs] = learned.model_saliency(image[ys, xs], model)
-    return clean_mask((sal + zoomed) / 2 >= THRESHOLD), verdict
+    # judged on both passes, but with the whole photo's peak: a small subject the whole
+    # photo's pass is unsure of is sure once zoomed (BSDS 167062, 300091), while a zoomed
+    # texture can look sure where the whole photo's pass was sure of nothing (noise)
+    both = (sal + zoomed) / 2
+    found = clean_mask(both >= THRESHOLD)
+    return found, judge_saliency(both, found, peak, THRESHOLD)
 
 
 def _grown(box, margin, h, w):

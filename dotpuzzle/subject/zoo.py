@@ -48,7 +48,7 @@ class SubjectModel:
     Attributes
     ----------
     name : str
-        What ``subject.method`` says after ``model:`` (``u2netp-d3`` for the shipped one).
+        What ``subject.method`` says after ``model:`` (``u2netp`` for the shipped one).
     path : str
         The local ``.onnx`` file.
     size : int
@@ -80,15 +80,17 @@ class Published:
     std: tuple = IMAGENET_STD
 
 
-SHIPPED = Published("u2netp-d3", "u2netp-d3.onnx", 4_609_962,
-                    "c463dcf65af286e508e4725fb3ccf838b3eb318771f153e45ab9bcf59230af1a", 320)
+#: The shipped model: rembg's published u2netp.onnx itself (U²-Net-p, Apache-2.0; its sha256 is
+#: rembg's, NOTICE), so ``--subject-model u2netp`` needs no download
+SHIPPED = Published("u2netp", "u2netp.onnx", 4_574_861,
+                    "309c8469258dda742793dce0ebea8e6dd393174f89934733ecc8b14c76f4ddd8", 320)
 
-#: The models ``--subject-model NAME`` knows: the shipped one, and rembg's files (their
+#: The models ``--subject-model NAME`` knows: the shipped one, and rembg's larger files (their
 #: sizes and sha256 as rembg publishes them; input as rembg's sessions prepare it)
 KNOWN = {m.name: m for m in (
     SHIPPED,
-    Published("u2netp", "u2netp.onnx", 4_574_861,
-              "309c8469258dda742793dce0ebea8e6dd393174f89934733ecc8b14c76f4ddd8", 320),
+    Published("u2net", "u2net.onnx", 175_997_641,
+              "8d10d2f3bb75ae3b6d527c77944fc5e7dcd94b29809d47a739a7a728a912b491", 320),
     Published("isnet-general-use", "isnet-general-use.onnx", 178_648_008,
               "60920e99c45464f2ba57bee2ad08c919a52bbf852739e96947fbb4358c0d964a", 1024,
               (0.5, 0.5, 0.5), (1.0, 1.0, 1.0)),
@@ -96,7 +98,7 @@ KNOWN = {m.name: m for m in (
 
 
 def shipped_model() -> SubjectModel:
-    """The model that ships with the package: U²-Net-p, coarse (its side output d3; NOTICE)."""
+    """The model that ships with the package: U²-Net-p, rembg's published file (NOTICE)."""
     return SubjectModel(SHIPPED.name, str(MODELS_DIR / SHIPPED.file), SHIPPED.size,
                         SHIPPED.mean, SHIPPED.std, SHIPPED.sha256)
 
@@ -336,7 +338,7 @@ def _input_side(path: str, given: str):
     try:
         sess = ort.InferenceSession(path, opts, providers=["CPUExecutionProvider"])
     except Exception as e:  # noqa: BLE001 - onnxruntime raises its own kinds, all "cannot load"
-        raise refuse(f"not an ONNX model onnxruntime can load ({_ort_why(e)})") from None
+        raise refuse(f"not an ONNX model that can be loaded ({_ort_why(e)})") from None
     inputs = sess.get_inputs()
     if len(inputs) != 1:
         raise refuse(f"expected a model with one input (1x3xHxW), it has {len(inputs)}")
