@@ -36,7 +36,8 @@ def _photo():
 
 
 class _Compiles:
-    """numba's compile events of dotpuzzle's kernels: counted, and ``on_first`` called once."""
+    """numba's compile events of dotpuzzle's kernels: counted, and ``on_first`` called at each
+    (it says its notice once)."""
 
     def __init__(self, on_first=None):
         self.count = 0
@@ -44,7 +45,7 @@ class _Compiles:
 
     def on_start(self, ev):
         if ev.data["dispatcher"].py_func.__module__.startswith("dotpuzzle."):
-            if self.count == 0 and self.on_first is not None:
+            if self.on_first is not None:
                 self.on_first()
             self.count += 1
 
@@ -62,15 +63,25 @@ def _listen(on_first=None) -> _Compiles:
     return seen
 
 
+#: The notice's listener, registered once a process, and where it says the notice
+_NOTICE = {"listening": False, "stream": None, "said": False}
+
+
+def _say_notice():
+    if not _NOTICE["said"]:
+        _NOTICE["said"] = True
+        # the stream looked up now: a test's (or a caller's) sys.stderr may since be closed
+        print(NOTICE, file=_NOTICE["stream"] or sys.stderr, flush=True)
+
+
 def announce_compiles(stream=None):
-    """Say :data:`NOTICE` on ``stream`` (stderr) when the first of dotpuzzle's kernels starts
-    compiling in this process: a first run after an install is slow, and says why."""
-    stream = stream or sys.stderr
-
-    def say():
-        print(NOTICE, file=stream, flush=True)
-
-    _listen(say)
+    """Say :data:`NOTICE` on ``stream`` (default: the stderr of the moment) when the next of
+    dotpuzzle's kernels starts compiling in this process: a first run after an install is
+    slow, and says why. One listener a process, however often this is called."""
+    _NOTICE.update(stream=stream, said=False)
+    if not _NOTICE["listening"]:
+        _NOTICE["listening"] = True
+        _listen(_say_notice)
 
 
 def warm_up() -> tuple[int, float]:
