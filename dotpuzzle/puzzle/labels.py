@@ -609,15 +609,18 @@ def place_labels(xy, sizes, radius, area, line_pts, line_step, marker_radius=Non
         if trouble.any():
             # close to each dot as drawn: the start and end markers are larger
             more = close_boxes(xy, sizes, radii - 0.25)
-            out = _chosen(*_repaired(ch, cand, (allowed, covers), more, xy, radii, area,
-                                     (line_pts, line_step), trouble, rng))
+            joined, new, covers, cost = _repaired(ch, cand, (allowed, covers), more, xy, radii,
+                                                  area, (line_pts, line_step), trouble, rng)
+            out = _chosen(joined, new, covers)
+            if misread_allowed(k) and not out[1].all():
+                out = admit_misread(out, joined, cost, covers, xy, misread_allowed(k))
     return out + ((free & ~out[1],) if unread else ())
 
 
 def _repaired(ch, cand, known, more, xy, radii, area, line, trouble, rng):
     """:func:`repair` with the ``more`` candidates (boxes, base costs) after ``cand``, whose
     allowed boxes and line covers are ``known``: the joined candidates, the new state, the
-    joined covers."""
+    joined covers and the joined costs (inf where not allowed)."""
     k = len(xy)
     flat = more[0].reshape(-1, 4)
     ok = allowed_boxes(flat, xy, radii, area)
@@ -626,9 +629,65 @@ def _repaired(ch, cand, known, more, xy, radii, area, line, trouble, rng):
     def joined(a, b):
         return np.concatenate([a.reshape(k, -1), b.reshape(k, -1)], axis=1)
     cand = np.concatenate([cand, more[0]], axis=1)
-    new = repair(ch, cand, xy, joined(known[0], ok).reshape(-1), joined(ch.cost, cost), trouble,
-                 rng)
-    return cand, new, joined(known[1], covers).reshape(-1)
+    cost = joined(ch.cost, cost)
+    new = repair(ch, cand, xy, joined(known[0], ok).reshape(-1), cost, trouble, rng)
+    return cand, new, joined(known[1], covers).reshape(-1), cost
+
+
+#: From this many dots on, the contract lets :data:`MISREAD_SHARE` of the numbers (rounded
+#: down) be misattached, and as many pairs merged, each rule counted on its own
+MISREAD_FROM = 300
+MISREAD_SHARE = 0.01
+
+
+def misread_allowed(k):
+    """How many of ``k`` dots' numbers may be misattached (and how many pairs merged): none
+    below :data:`MISREAD_FROM` dots, else :data:`MISREAD_SHARE` of them, as the contract's
+    checker rounds it."""
+    return 0 if k < MISREAD_FROM else int(MISREAD_SHARE * k)
+
+
+def admit_misread(out, cand, cost, covers, xy, allow):
+    """The labels left unplaced by :func:`repair` placed where they overlap no placed label
+    the line but may misread, while at most ``allow`` labels are misattached and ``allow`` pairs
+    merged (:data:`READ_SLACK_MM` the stricter), each at its cheapest such candidate, one
+    that reads as its own first; one by one, in dot order.
+
+    Parameters
+    ----------
+    out : tuple
+        :func:`_chosen`'s boxes, placed and on_line (K,) after the repair.
+    cand : ndarray, shape (K, C, 4)
+    cost : ndarray, shape (K, C)
+        Inf where a candidate is not allowed (outside the area, over a dot).
+    covers : ndarray of bool, shape (K * C,)
+
+    Returns
+    -------
+    The boxes, placed and on_line, updated.
+    """
+    boxes, placed, on_line = (a.copy() for a in out)
+    C = cost.shape[1]
+    far = misattached(cand, xy, READ_SLACK_MM)
+    n_far = int((misattached(boxes, xy, READ_SLACK_MM) & placed).sum())
+    n_merged = len(merged_pairs(boxes[placed], READ_SLACK_MM))
+    for i in np.flatnonzero(~placed):
+        # clear of the line too: a number that misreads is not also printed over it
+        ok = np.flatnonzero(np.isfinite(cost[i]) & ~covers[i * C:(i + 1) * C])
+        mine, others = cand[i, ok][:, None, :], boxes[placed][None, :, :]
+        hit = ((mine[..., 0] < others[..., 2]) & (others[..., 0] < mine[..., 2])
+               & (mine[..., 1] < others[..., 3]) & (others[..., 1] < mine[..., 3])).any(axis=1)
+        merges = _merging(mine, others, READ_SLACK_MM).sum(axis=1)
+        fit = ~hit & (n_far + far[i, ok] <= allow) & (n_merged + merges <= allow)
+        if not fit.any():
+            continue
+        ok, merges = ok[fit], merges[fit]
+        j = np.lexsort((cost[i, ok], far[i, ok] | (merges > 0)))[0]
+        c = ok[j]
+        boxes[i], placed[i], on_line[i] = cand[i, c], True, covers[i * C + c]
+        n_far += int(far[i, c])
+        n_merged += int(merges[j])
+    return boxes, placed, on_line
 
 
 def misread(boxes, xy, chosen=None, slack=0.0):
