@@ -292,3 +292,38 @@ def test_a_puzzle_of_a_line_beside_itself_reads_and_its_check_counts():
                              + 0.1, 0]
     moved = check_puzzle(replace(pz, labels=boxes))
     assert moved["labels_misattached"] >= 1 and moved["labels_merged"] >= 1
+
+
+def _misread_counts(boxes, placed, xy):
+    """The contract checker's counts over the placed numbers: misattached, merged pairs."""
+    return int(L.misattached(boxes, xy)[placed].sum()), len(L.merged_pairs(boxes[placed]))
+
+
+@pytest.mark.parametrize("k", [299, 300])
+def test_from_300_dots_on_up_to_1_percent_of_the_numbers_may_misread(k, monkeypatch):
+    """A hairpin 150 dots a run, runs 3 mm apart, dots 3 mm apart, numbers as wide as their
+    digits: where none may misread, some numbers find no place (their dots would go). From 300
+    dots on, up to 1% of them (3 here) may be misattached, and 3 pairs merged: more numbers
+    are placed, none over another or over the line; below 300, none misreads and the
+    placement is the one where none may (the same bytes)."""
+    xy, line = _hairpin(3.0, 3.0, n=150)
+    xy = xy[:k]
+    area = (0.0, 0.0, 600.0, 100.0)
+    sizes = np.array([[1.6 * len(str(i)), 1.8] for i in range(1, k + 1)])
+    boxes, placed, on_line = L.place_labels(xy, sizes, 0.6, area, line, 0.25)
+    monkeypatch.setattr(L, "MISREAD_FROM", 10 ** 9, raising=False)    # none may misread
+    strict, s_placed, _ = L.place_labels(xy, sizes, 0.6, area, line, 0.25)
+    assert _misread_counts(strict, s_placed, xy) == (0, 0) and (~s_placed).sum() >= 10
+    far, merged = _misread_counts(boxes, placed, xy)
+    if k < 300:
+        assert (far, merged) == (0, 0)
+        assert np.array_equal(boxes, strict) and np.array_equal(placed, s_placed)
+        return
+    assert far <= k // 100 and merged <= k // 100
+    assert placed.sum() > s_placed.sum() and not (on_line & placed).any()
+    b = boxes[placed]
+    a, c = b[:, None], b[None]
+    hit = (a[..., 0] < c[..., 2]) & (c[..., 0] < a[..., 2]) \
+        & (a[..., 1] < c[..., 3]) & (c[..., 1] < a[..., 3])
+    assert hit.sum() == len(b)                              # each box only with itself
+    assert (L.box_distance(boxes[:, None], xy[None])[placed] >= 0.6 + 0.25).all()

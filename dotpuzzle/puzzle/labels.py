@@ -649,7 +649,7 @@ def misread_allowed(k):
 
 def admit_misread(out, cand, cost, covers, xy, allow):
     """The labels left unplaced by :func:`repair` placed where they overlap no placed label
-    the line but may misread, while at most ``allow`` labels are misattached and ``allow`` pairs
+    nor the line but may misread, while at most ``allow`` labels are misattached and ``allow`` pairs
     merged (:data:`READ_SLACK_MM` the stricter), each at its cheapest such candidate, one
     that reads as its own first; one by one, in dot order.
 
