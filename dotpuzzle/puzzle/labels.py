@@ -14,7 +14,10 @@ contract's rules): nearer its own dot than any other, and never side by side wit
 close that the two read as one number ("11" beside "13" reads "1113"). Where the line runs back
 beside itself the search above can leave such numbers; they are repaired (:func:`repair`):
 the candidates nearer another dot are struck out, a pair that would read as one counts as an
-overlap, and the labels in and around the trouble are searched again, the others kept.
+overlap, and the labels in and around the trouble are searched again, the others kept. From
+300 dots on, the contract lets 1% of the numbers misread (:func:`misread_allowed`): the numbers
+the repair left without room take places that misread, within it (:func:`admit_misread`),
+rather than their dots going.
 
 :func:`place_labels` runs these steps, each a function of its own: the candidates
 (:func:`candidate_boxes`, :func:`allowed_boxes`), their costs (:func:`line_cover`), the
