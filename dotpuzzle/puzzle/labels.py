@@ -641,8 +641,6 @@ def _repaired(ch, cand, known, more, xy, radii, area, line, trouble, rng):
 #: down) be misattached, and as many pairs merged, each rule counted on its own
 MISREAD_FROM = 300
 MISREAD_SHARE = 0.01
-#: ... and those numbers go over the line only while this share of all lie on it at most
-LINE_SHARE = 0.02
 
 
 def misread_allowed(k):
@@ -654,10 +652,9 @@ def misread_allowed(k):
 
 def admit_misread(out, cand, cost, covers, xy, allow):
     """The labels left unplaced by :func:`repair` placed where they overlap no placed label
-    (nor the line, beyond :data:`LINE_SHARE` of all) but may misread, while at most
-    ``allow`` labels are misattached and ``allow`` pairs merged (:data:`READ_SLACK_MM` the
-    stricter), each at its cheapest such candidate, one that reads as its own first; one by
-    one, in dot order.
+    nor the line but may misread, while at most ``allow`` labels are misattached and ``allow`` pairs
+    merged (:data:`READ_SLACK_MM` the stricter), each at its cheapest such candidate, one
+    that reads as its own first; one by one, in dot order.
 
     Parameters
     ----------
@@ -677,11 +674,9 @@ def admit_misread(out, cand, cost, covers, xy, allow):
     far = misattached(cand, xy, READ_SLACK_MM)
     n_far = int((misattached(boxes, xy, READ_SLACK_MM) & placed).sum())
     n_merged = len(merged_pairs(boxes[placed], READ_SLACK_MM))
-    n_line = int((on_line & placed).sum())
     for i in np.flatnonzero(~placed):
-        # over the line only while at most 2% of the numbers are (a clear puzzle's share)
-        line = covers[i * C:(i + 1) * C]
-        ok = np.flatnonzero(np.isfinite(cost[i]) & (~line | (n_line + 1 <= LINE_SHARE * len(xy))))
+        # clear of the line too: a number that misreads is not also printed over it
+        ok = np.flatnonzero(np.isfinite(cost[i]) & ~covers[i * C:(i + 1) * C])
         mine, others = cand[i, ok][:, None, :], boxes[placed][None, :, :]
         hit = ((mine[..., 0] < others[..., 2]) & (others[..., 0] < mine[..., 2])
                & (mine[..., 1] < others[..., 3]) & (others[..., 1] < mine[..., 3])).any(axis=1)
@@ -695,7 +690,6 @@ def admit_misread(out, cand, cost, covers, xy, allow):
         boxes[i], placed[i], on_line[i] = cand[i, c], True, covers[i * C + c]
         n_far += int(far[i, c])
         n_merged += int(merges[j])
-        n_line += int(on_line[i])
     return boxes, placed, on_line
 
 
