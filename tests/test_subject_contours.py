@@ -165,6 +165,55 @@ def test_a_level_draws_its_share_of_the_top_levels_inner_contours():
     assert drawn == {1: [5, 4], 2: [5, 4, 3, 2], 3: [5, 4, 3, 2, 1, 0]}
 
 
+def test_a_lower_level_thins_the_top_levels_contours_as_drawn():
+    # the six arcs again, the top level as walked lacking arc 4 (its jumps too long): a lower
+    # level is thinned from what the top level drew, so arc 4 is drawn at none; thinned
+    # before the walk, level 1 drew arcs 5 and 4, and the walk of level 3 drew 4 no more
+    from dotpuzzle.image.edges import Edges
+    yy, xx = np.mgrid[:400, :400]
+    disc = np.hypot(xx - 200, yy - 200) <= 120
+    arcs = []
+    for i, a in enumerate(np.linspace(0, 2 * np.pi, 6, endpoint=False)):
+        t = np.linspace(a, a + 0.5 + 0.01 * i, 40)
+        arcs.append(np.column_stack([200 + 110 * np.cos(t), 200 + 110 * np.sin(t)]))
+    segs = (_ring(200, 200, 121, 400),) + tuple(arcs)
+    edges = Edges(segments=segs, levels=np.ones(len(segs), int), closed=np.zeros(len(segs), bool),
+                  maps=np.zeros((3, 400, 400), bool), shape=(400, 400))
+    full, _ = subject_contours(edges, disc, 200, 2.0, 3, jump_share=np.inf)
+    keep = [not np.array_equal(s, arcs[4]) for s in full.segments]
+    top = Edges(segments=tuple(s for s, k in zip(full.segments, keep) if k),
+                levels=full.levels[keep], closed=full.closed[keep], maps=edges.maps,
+                shape=edges.shape)
+    drawn = {3: [next(i for i, a in enumerate(arcs) if np.array_equal(a, s))
+                 for s in top.segments[1:]]}
+    for lv in (1, 2):
+        out, _ = subject_contours(edges, disc, 200, 2.0, lv, jump_share=np.inf, top=top)
+        assert np.array_equal(out.segments[0], full.segments[0])      # the outline kept
+        drawn[lv] = [next(i for i, a in enumerate(arcs) if np.array_equal(a, s))
+                     for s in out.segments[1:]]
+    assert drawn == {1: [5], 2: [5, 3, 2], 3: [5, 3, 2, 1, 0]}
+    assert set(drawn[1]) <= set(drawn[2]) <= set(drawn[3])
+
+
+def test_a_subjects_drawn_inner_contours_at_a_level_are_among_the_next_levels(astronaut):
+    # after the walk and its jump guard (puzzle/compose.py), not only before it
+    from dotpuzzle.polyline import length
+    from dotpuzzle.puzzle.compose import subject_drawing
+    from dotpuzzle.puzzle.template import load_template
+    drawing, subject = astronaut
+    outline = mask_outline(subject.mask, np.vstack(drawing.edges.segments))
+    inner = {}
+    for lv in (1, 2, 3):
+        segs = subject_drawing(drawing, subject, 100, lv, load_template(None)).edges.segments
+        inner[lv] = [s for s in segs if not any(len(s) == len(o) and np.array_equal(s, o)
+                                                 for o in outline)]
+    for lv in (1, 2):
+        assert all(any(len(a) == len(b) and np.array_equal(a, b) for b in inner[lv + 1])
+                   for a in inner[lv])
+    assert 0 < sum(map(length, inner[1])) < sum(map(length, inner[2])) \
+        < sum(map(length, inner[3]))
+
+
 def test_a_subjects_puzzle_says_the_level_it_was_drawn_at(chelsea_drawing, chelsea_subject):
     # the level asked, else the template's (classroom 2, adult 3), in the puzzle and its JSON
     from dotpuzzle.api import make_puzzle, result_json

@@ -184,14 +184,23 @@ def subject_drawing(drawing: Drawing, subject, k: int, level: int, template, pag
     if not subject.mask.all():      # the page prints its box with a margin (printed_box)
         w, h = w + 2 * SUBJECT_MARGIN * max(w, h), h + 2 * SUBJECT_MARGIN * max(w, h)
     mm_per_px = picture_scale(template, (w, h), page, orientation)
-    chosen, details = subject_contours(drawing.edges, subject.mask, k,
-                                       params.detail_tolerance_mm / mm_per_px, level,
-                                       snap_px=params.outline_snap,
-                                       details=template.given_details,
-                                       jump_share=np.inf if jumps == "lift"
-                                       or line_per_dot == 0 else None,
-                                       least_px=(line_per_dot or LINE_PER_DOT) * k
-                                       * dot_spacing(template) / mm_per_px)
+    whole = subject.mask.all()
+
+    def contours(at, top=None):
+        return subject_contours(drawing.edges, subject.mask, k,
+                                params.detail_tolerance_mm / mm_per_px, at,
+                                snap_px=params.outline_snap, details=template.given_details,
+                                jump_share=np.inf if jumps == "lift"
+                                or line_per_dot == 0 else None,
+                                least_px=(line_per_dot or LINE_PER_DOT) * k
+                                * dot_spacing(template) / mm_per_px, top=top)
+
+    # a subject's levels are nested as drawn: the top level's contours are walked (the
+    # guard leaves out those whose jumps are long), and a lower level's thinned from those
+    # and walked again; thinned before the walk, the guard's cuts made level 2 of the
+    # astronaut's medium draw more inner line than level 3 (2418 px to 2293)
+    lower = not whole and level is not None and level < drawing.edges.n_levels
+    chosen, details = contours(None if lower else level)
     if not chosen.segments:
         return drawing
     t = Timings()
@@ -199,9 +208,11 @@ def subject_drawing(drawing: Drawing, subject, k: int, level: int, template, pag
     # group.py): a contour left out cuts the line it was grown to for them, and the group
     # grown again for the dots jumped more (hard: 14-36% auxiliary with this guard, 11-34%
     # without, on the samples, coffee and rocket)
-    guard = jumps == "draw" and not subject.mask.all()
-    chosen, graph, path = _walked(chosen, params, drawing.ends or (None, None), t,
-                                  AUX_SHARE if guard else np.inf)
+    share = AUX_SHARE if jumps == "draw" and not whole else np.inf
+    chosen, graph, path = _walked(chosen, params, drawing.ends or (None, None), t, share)
+    if lower:                   # removing a contour can lengthen a jump: guarded again
+        chosen, details = contours(level, top=chosen)
+        chosen, graph, path = _walked(chosen, params, drawing.ends or (None, None), t, share)
     return Drawing(photo=ph, params=params, edges=chosen, contour_graph=graph, path=path,
                    timings=dict(t), ends=drawing.ends, details=details)
 

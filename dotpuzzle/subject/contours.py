@@ -124,7 +124,8 @@ JUMP_SHARE = 0.05
 
 
 def subject_contours(edges: Edges, mask, dots, tolerance_px, level=None, snap_px=3.0,
-                     margin_px=5.0, min_px=None, details=0, jump_share=None, least_px=0.0):
+                     margin_px=5.0, min_px=None, details=0, jump_share=None, least_px=0.0,
+                     top=None):
     """The contours a puzzle of ``dots`` dots draws: the subject's outline and inner lines.
 
     Parameters
@@ -156,6 +157,10 @@ def subject_contours(edges: Edges, mask, dots, tolerance_px, level=None, snap_px
         The whole photo's line the dots need (working pixels): its group of contours
         (:func:`~dotpuzzle.subject.group.grow_group`) relaxes its jumps' share only as far
         as reaches it. Unused with a subject, or with ``jump_share`` inf.
+    top : Edges, optional
+        A subject's contours at the top level as drawn (walked, those its jumps left out
+        gone): a lower ``level``'s inner contours are thinned from its, not chosen again, so
+        that a level's are among the next one's.
 
     Returns
     -------
@@ -174,7 +179,9 @@ def subject_contours(edges: Edges, mask, dots, tolerance_px, level=None, snap_px
     pieces, levels = inner_pieces(edges, mask, level if whole else edges.n_levels,
                                   0.0 if whole else margin_px, min_px)
     share = JUMP_SHARE if jump_share is None else jump_share
-    if whole and np.isfinite(share):
+    if top is not None and not whole:
+        outline, chosen, chosen_levels = _drawn(top, outline)
+    elif whole and np.isfinite(share):
         chosen, chosen_levels = _grown(pieces, levels, budget, tolerance_px, share, least_px)
     else:
         chosen, chosen_levels = _by_rank(pieces, levels, budget, tolerance_px, outline, share)
@@ -191,6 +198,16 @@ def subject_contours(edges: Edges, mask, dots, tolerance_px, level=None, snap_px
         given_details(pieces, levels, segs, tolerance_px, details)
     return Edges(segments=segs, levels=lv, closed=closed, maps=edges.maps,
                  shape=edges.shape), given
+
+
+def _drawn(top: Edges, outline):
+    """The rings of ``outline`` that ``top`` draws, and its other contours (inner) with their
+    levels, in its order (the most significant first)."""
+    def among(s, rings):
+        return any(len(s) == len(r) and np.array_equal(s, r) for r in rings)
+    rings = [r for r in outline if among(r, top.segments)]
+    inner = [i for i, s in enumerate(top.segments) if not among(s, rings)]
+    return rings, [top.segments[i] for i in inner], np.asarray(top.levels, int)[inner]
 
 
 def _at_level(chosen, levels, tolerance_px, level, n):
