@@ -198,7 +198,8 @@ def subject_drawing(drawing: Drawing, subject, k: int, level: int, template, pag
     # a subject's levels are nested as drawn: the top level's contours are walked (the
     # guard leaves out those whose jumps are long), and a lower level's thinned from those
     # and walked again; thinned before the walk, the guard's cuts made level 2 of the
-    # astronaut's medium draw more inner line than level 3 (2418 px to 2293)
+    # astronaut's medium draw more inner line than level 3 (2418 px of line to 2293, with
+    # the u2netp-d3 stand-in's subject)
     lower = not whole and level is not None and level < drawing.edges.n_levels
     chosen, details = contours(None if lower else level)
     if not chosen.segments:

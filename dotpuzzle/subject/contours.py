@@ -212,7 +212,7 @@ def _drawn(top: Edges, outline):
 
 def _at_level(chosen, levels, tolerance_px, level, n):
     """The inner contours of detail level ``level`` of ``n``, from those of the top level
-    (``chosen``, most significant first): of them, those of levels up to ``level``, in order,
+    (``chosen``, most significant first; as drawn, with ``top`` of :func:`subject_contours`): of them, those of levels up to ``level``, in order,
     each whose dots (:func:`turn_cost`) still fit within ``level / n`` of all of theirs (one
     that does not is passed over, as :func:`_by_rank` passes over one the budget cannot
     take); always the first. Level 1 draws the outline and the most significant inner
