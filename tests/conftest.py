@@ -1,5 +1,12 @@
+import os
+
 import numpy as np
 import pytest
+
+# the tests' Python subprocesses (python -c, python -m) import the installed package, not the
+# clone's source folder they start in (Python puts the working folder first on sys.path),
+# whose Cython kernels are built only into the installed copy
+os.environ.setdefault("PYTHONSAFEPATH", "1")
 
 from dotpuzzle.image.load import photo_from_array
 
