@@ -55,17 +55,21 @@ def _reserve(param, path):
     return Path(tmp)
 
 
+def _pour(data: bytes, target):
+    """Write ``data`` into a stream: ``-`` is standard output, as usual, else the stream's path."""
+    if str(target) == "-":
+        sys.stdout.flush()
+        sys.stdout.buffer.write(data)
+        sys.stdout.buffer.flush()
+    else:
+        with open(target, "wb") as dst:
+            dst.write(data)
+
+
 def _land(target, tmp):
     """Rename a written temporary into place, or pour it into its stream."""
     if target == "-" or _is_stream(target):
-        data = tmp.read_bytes()
-        if target == "-":                              # "-" is standard output, as usual
-            sys.stdout.flush()
-            sys.stdout.buffer.write(data)
-            sys.stdout.buffer.flush()
-        else:
-            with open(target, "wb") as dst:
-                dst.write(data)
+        _pour(tmp.read_bytes(), target)
         return
     os.chmod(tmp, 0o644)
     os.replace(tmp, target)
@@ -140,14 +144,7 @@ def atomic_path(path):
         tmp = Path(tmp_dir) / "stream"
         try:
             yield tmp
-            data = Path(tmp).read_bytes()
-            if str(path) == "-":                       # "-" is standard output, as usual
-                sys.stdout.flush()
-                sys.stdout.buffer.write(data)
-                sys.stdout.buffer.flush()
-            else:
-                with open(path, "wb") as dst:
-                    dst.write(data)
+            _pour(Path(tmp).read_bytes(), path)
         finally:
             with contextlib.suppress(OSError):
                 os.unlink(tmp)

@@ -67,9 +67,7 @@ async def puzzle(request: Request):
         fmt, page = ans.query(request)
         dpi = _dpi(request)
         photo = ans.photo(form)
-        opts, mask = ans.parse(form, sets=request.app.state.sets,
-                               model=request.app.state.subject_model)
-        r = await cache.request_of(request.app.state, photo, opts, mask)
+        r = await _request_of(request, form, photo)
         if fmt == "png":
             png = await cache.page_png(request.app.state, r, page, dpi,
                                        gone=request.is_disconnected)
@@ -95,13 +93,18 @@ def _dpi(request) -> int:
     return int(text)
 
 
+async def _request_of(request: Request, form, photo):
+    """The request's photo and options as the server's store keys them (web/cache.py)."""
+    opts, mask = ans.parse(form, sets=request.app.state.sets,
+                           model=request.app.state.subject_model)
+    return await cache.request_of(request.app.state, photo, opts, mask)
+
+
 async def preview(request: Request):
     """POST /api/preview: both pages as PNG data URLs, and the puzzle's summary."""
     async def work(form, folder):
         photo = ans.photo(form)
-        opts, mask = ans.parse(form, sets=request.app.state.sets,
-                               model=request.app.state.subject_model)
-        r = await cache.request_of(request.app.state, photo, opts, mask)
+        r = await _request_of(request, form, photo)
         out = await cache.made(request.app.state, r, gone=request.is_disconnected)
         summary = dict(out["summary"])
         for key, page in (("worksheet", 1), ("key", 2)):
@@ -117,9 +120,7 @@ async def subject(request: Request):
     outline, an SVG path in photo pixels; the page asks it once per photo."""
     async def work(form, folder):
         photo = ans.photo(form)
-        opts, mask = ans.parse(form, sets=request.app.state.sets,
-                               model=request.app.state.subject_model)
-        r = await cache.request_of(request.app.state, photo, opts, mask)
+        r = await _request_of(request, form, photo)
         out = await cache.subject(request.app.state, r, gone=request.is_disconnected)
         return JSONResponse(out, headers={"cache-control": "no-store"})
     return await ans.answer(request, work)
