@@ -18,6 +18,8 @@
 - ``--runs``: timing runs per photo on the first five photos (median reported).
 - ``--set``: a keyword of ``find_subject`` (method=model|saliency; the classical stage's size,
   segments, iterations, gamma, prior, pixel_iterations).
+- ``--model NAME|FILE.onnx``: the model (as ``--subject-model`` takes it; default the shipped
+  one), e.g. the official ``u2net.onnx`` in a folder of one's own.
 - ``--refinements``: instead, on the photos with ground truth, the model's saliency and each
   way tried to put its outline on the photo's edges (thresholds, He et al.'s guided filter,
   GrabCut's pixel iterations with the saliency as prior, a flipped copy, the zoomed second
@@ -50,7 +52,7 @@ from dotpuzzle.image.load import load_photo
 from dotpuzzle.subject import find_subject, graphcut, subject_mask
 from dotpuzzle.subject.find import (BOX_MARGIN, THRESHOLD, ZOOM_MARGIN, _box_around, _grown,
                                     _shrink, _threshold, model_mask, saliency_map)
-from dotpuzzle.subject.zoo import shipped_model
+from dotpuzzle.subject.zoo import resolve_model, shipped_model
 from dotpuzzle.subject.guided import guided_filter
 from dotpuzzle.subject.mask import clean_mask, judge, resize_mask
 from dotpuzzle.subject.model import model_saliency
@@ -119,6 +121,7 @@ def main(argv=None):
     ap.add_argument("--sheet", type=Path)
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--set", action="append")
+    ap.add_argument("--model", help="NAME or FILE.onnx, as --subject-model takes it")
     ap.add_argument("-v", action="store_true", help="one line a photo")
     ap.add_argument("--candidates", action="store_true", help="the candidate-selection study")
     ap.add_argument("--rect-margin", type=float, help="rect mode: the true box + this share")
@@ -126,6 +129,8 @@ def main(argv=None):
                     help="the model's refinements study (IoU and boundary F per candidate)")
     args = ap.parse_args(argv)
     opts = _options(args.set)
+    if args.model:
+        opts["model"] = resolve_model(args.model)
     photos = sorted(p for p in args.images.iterdir() if p.suffix.lower() in (".jpg", ".png"))
     if args.candidates:
         return candidate_study(photos, args.truth)
@@ -184,8 +189,9 @@ def main(argv=None):
 def _rejected(image, opts):
     """The mask a fallback rejected: the model's, or the classical stage's."""
     if opts.get("method", "model") == "model":
-        return model_mask(image, shipped_model())[0]
-    return subject_mask(image, **{k: v for k, v in opts.items() if k != "method"})[0]
+        return model_mask(image, opts.get("model") or shipped_model())[0]
+    return subject_mask(image, **{k: v for k, v in opts.items()
+                                  if k not in ("method", "model")})[0]
 
 
 def _true_box(truth, photo, margin):

@@ -119,7 +119,8 @@ def edges(photo, *, params: Params = Params(), work_size: int = 1024,
 
 
 def draw(photo, *, params: Params = Params(), work_size: int = 1024, level=None, start=None,
-         end=None, seed: int = 0, keep_filtered: bool = False):
+         end=None, seed: int = 0, keep_filtered: bool = False, subject="all",
+         subject_model=None):
     """The continuous line of a photo at one detail level or all: what ``dotpuzzle draw`` does.
 
     Parameters
@@ -133,17 +134,26 @@ def draw(photo, *, params: Params = Params(), work_size: int = 1024, level=None,
         The line's endpoints in the photo's own pixels; both or neither.
     seed : int
     keep_filtered : bool
+    subject : str, (x0, y0, x1, y1) or ndarray
+        What the line is of (:func:`subject_spec`): ``all`` (the default, the paper's line of
+        the whole photo), ``auto``, a rectangle round the subject (photo pixels), a mask file
+        or array. A subject's line is its outline and the contours inside it
+        (:func:`~dotpuzzle.subject.contours.drawn_contours`), walked as the paper walks.
+    subject_model : str or SubjectModel, optional
+        The model ``auto`` and a rectangle use (:func:`model_for`).
 
     Returns
     -------
     drawing : Drawing
+        With ``subject`` set (the :class:`~dotpuzzle.subject.find.Subject` drawn) unless
+        ``all``; a fallback of ``auto`` draws the whole photo.
     lines : list of Line
         One line, or one per level with ``level='all'`` (coarsest first).
 
     Raises
     ------
     UsageError
-        A level outside 1..n, or bad endpoints.
+        A level outside 1..n, bad endpoints, a bad subject or model.
     InputError
         A photo that cannot be used.
     """
@@ -152,9 +162,36 @@ def draw(photo, *, params: Params = Params(), work_size: int = 1024, level=None,
     if level != "all":
         _whole("level", level)
         check_level(level, params.levels)
+    subject_spec(subject)
+    model = model_for(subject_model, subject)
+    t = Timings()
+    if not isinstance(photo, Photo):
+        with t("load"):
+            photo = load_photo(photo, work_size)
+    subject = check_subject(photo, subject)
     drawing = trace(photo, params, start, end, work_size, keep_filtered=keep_filtered)
+    drawing = replace(drawing, timings={**t, **drawing.timings})
+    if subject_spec(subject)[0] != "all":
+        drawing = _subject_traced(_with_subject(drawing, subject, model))
     levels = list(range(1, params.levels + 1)) if level == "all" else [level]
     return drawing, [drawing.line(lv, seed) for lv in levels]
+
+
+def _subject_traced(drawing: Drawing) -> Drawing:
+    """The drawing of its subject alone: the subject's outline and inner contours as the
+    edges, their graph and walk (the paper's, as a whole photo's); a fallback's (the whole
+    photo) is the drawing itself."""
+    from .subject.contours import drawn_contours
+    if drawing.subject.mask.all():
+        return drawing
+    t = Timings()
+    params = drawing.params
+    chosen = drawn_contours(drawing.edges, drawing.subject.mask, params.outline_snap)
+    graph = graph_from_edges(chosen, params, t)
+    path = find_path(graph, params, *(drawing.ends or (None, None)), t)
+    timings = {key: drawing.timings.get(key, 0.0) + t.get(key, 0.0)
+               for key in {**drawing.timings, **t}}
+    return replace(drawing, edges=chosen, contour_graph=graph, path=path, timings=timings)
 
 
 def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = None,

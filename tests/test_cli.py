@@ -442,3 +442,46 @@ def test_no_message_a_user_sees_names_a_library():
     assert len(said) > 200
     named = [(f, s) for f, s in said if any(lib in s.lower() for lib in LIBRARIES)]
     assert not named, named
+
+
+# -- draw --subject ----------------------------------------------------------------------------
+
+def test_draw_of_a_subject_stays_within_its_box(small, tmp_path, capsys):
+    """``draw --subject X0,Y0,X1,Y1``: the line is of the subject inside the box (its outline
+    and inner contours), so every point of it lies in the box; subject.png is its mask. The
+    whole photo's line (the default, all) reaches well outside that box."""
+    box = (150, 30, 330, 230)                        # photo pixels of the 451x300 cat photo
+    js, dbg = tmp_path / "l.json", tmp_path / "dbg"
+    rc, err = run(["draw", small, "-o", tmp_path / "l.svg", "--work-size", 400, "--json", js,
+                   "--subject", ",".join(map(str, box)), "--debug-dir", dbg], capsys)
+    assert rc == 0, err
+    p = np.array(json.loads(js.read_text())["path"])
+    slack = 6                   # the outline snapped onto a line 3 working px off, then curved
+    assert p[:, 0].min() >= box[0] - slack and p[:, 0].max() <= box[2] + slack
+    assert p[:, 1].min() >= box[1] - slack and p[:, 1].max() <= box[3] + slack
+    mask = np.asarray(Image.open(dbg / "subject.png")) >= 128
+    assert mask.shape == (300, 451) and 0.005 < mask.mean() < 0.3
+    ys, xs = np.nonzero(mask)
+    # (the box covers whole working pixels, 1.13 photo px each)
+    assert xs.min() >= box[0] - 2 and xs.max() < box[2] + 2
+    assert ys.min() >= box[1] - 2 and ys.max() < box[3] + 2
+    rc, err = run(["draw", small, "-o", tmp_path / "w.svg", "--work-size", 400, "--json", js,
+                   "--debug-dir", tmp_path / "all"], capsys)
+    assert rc == 0, err
+    whole = np.array(json.loads(js.read_text())["path"])
+    assert (whole[:, 0] < box[0] - 50).any() and (whole[:, 0] > box[2] + 50).any()
+    assert (np.asarray(Image.open(tmp_path / "all" / "subject.png")) == 255).all()
+
+
+@pytest.mark.parametrize("argv,said", [
+    (["--subject", "5000,5000,6000,6000"],
+     "--subject 5000,5000,6000,6000: outside the photo (451x300 pixels)"),
+    (["--subject", "1,2,3"], "--subject 1,2,3: expected auto, all, X0,Y0,X1,Y1 or a mask image"),
+    (["--subject", "auto", "--subject-model", "OUT/none.onnx"], "--subject-model OUT/none.onnx"),
+])
+def test_draw_refuses_a_bad_subject_before_the_work(argv, said, small, tmp_path, capsys, no_work):
+    argv = [str(a).replace("OUT", str(tmp_path)) for a in argv]
+    rc, err = run(["draw", small, "-o", tmp_path / "l.svg", *argv], capsys)
+    assert rc == 2, err
+    assert err.startswith(f"dotpuzzle: {said.replace('OUT', str(tmp_path))}"), err
+    assert err.count("\n") == 1 and list(tmp_path.iterdir()) == []

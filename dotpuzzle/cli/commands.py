@@ -79,7 +79,11 @@ def cmd_draw(args):
         level = _draw_level(args.level, params.levels)
         drawing, lines = api.draw(args.photo, params=params, work_size=args.work_size,
                                   level=level, start=args.start, end=args.end, seed=args.seed,
-                                  keep_filtered=bool(args.debug_dir))
+                                  keep_filtered=bool(args.debug_dir), subject=args.subject,
+                                  subject_model=args.subject_model)
+        if drawing.subject is not None and drawing.subject.fallback:
+            print(f"dotpuzzle: {args.photo}: {drawing.subject.reason}, so the whole photo is "
+                  "drawn instead; --subject X0,Y0,X1,Y1 says where it is", file=sys.stderr)
         ph = drawing.photo
         panels = [drawing.to_source(ln.beziers.reshape(-1, 2)).reshape(-1, 4, 2)
                   for ln in lines]
@@ -96,6 +100,7 @@ def cmd_draw(args):
     if args.debug_dir:
         debug.edges_pictures(args.debug_dir, ph, drawing.edges, timings)
         debug.graph_pictures(args.debug_dir, drawing, lines[-1])
+        debug.subject_picture(args.debug_dir, ph, drawing.subject)
     return 0
 
 

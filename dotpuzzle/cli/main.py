@@ -21,8 +21,14 @@ COMMANDS = {
               ("photo", "output", *COMMON),
               {"output": dict(required=True, metavar="edges.png")}),
     "draw": (commands.cmd_draw, "the continuous line illustration (one single stroke)",
-             ("photo", "output", "draw_level", "stroke_width", "png_size", *LINE, *COMMON),
-             {"output": dict(required=True, metavar="line.svg|line.pdf|line.png")}),
+             ("photo", "output", "draw_level", "stroke_width", "png_size", "subject",
+              "subject_model", *LINE, *COMMON),
+             {"output": dict(required=True, metavar="line.svg|line.pdf|line.png"),
+              "subject": dict(default="all", help="what the line draws: the whole photo (all, "
+                                                  "the default, the paper's line), its main "
+                                                  "subject (auto), the subject inside a "
+                                                  "rectangle (photo px), or a mask image "
+                                                  "(white = subject)")}),
     "make": (commands.cmd_make, "the connect-the-dots puzzle: worksheet and answer key",
              ("photo", "output", *PUZZLE, *LINE, "svg", "png", *COMMON, "quiet"),
              {"output": dict(metavar="puzzle.pdf",

@@ -106,6 +106,23 @@ def inner_pieces(edges: Edges, mask, level, margin_px=5.0, min_px=12.0):
     return pieces, np.array(levels, int)
 
 
+def drawn_contours(edges: Edges, mask, snap_px=3.0, margin_px=5.0, min_px=12.0) -> Edges:
+    """The contours of ``dotpuzzle draw --subject``: the subject's outline (level 1,
+    :func:`mask_outline`) and every piece of the segments inside it (:func:`inner_pieces`,
+    their own levels). No dot budget: a drawing has no dots, and its level picks the
+    contours as the paper's line does. The whole photo: ``edges`` itself."""
+    mask = np.asarray(mask, bool)
+    if mask.all():
+        return edges
+    outline = mask_outline(mask, _points(edges), snap_px)
+    pieces, levels = inner_pieces(edges, mask, edges.n_levels, margin_px, min_px)
+    segs = tuple(outline) + tuple(pieces)
+    lv = np.concatenate([np.ones(len(outline), int), levels]).astype(edges.levels.dtype)
+    closed = np.array([True] * len(outline)
+                      + [bool(np.array_equal(p[0], p[-1])) for p in pieces], bool)
+    return Edges(segments=segs, levels=lv, closed=closed, maps=edges.maps, shape=edges.shape)
+
+
 def turn_cost(poly, tolerance_px) -> int:
     """Dots a contour needs to be drawn within ``tolerance_px``: its Douglas-Peucker vertices
     (a closed contour's first and last are one dot)."""

@@ -2,9 +2,9 @@
 
 :func:`find_subject` is the stage's entry point. In ``auto`` mode with ``method="model"`` (the
 default) a salient-object model (:mod:`.model`) gives the saliency of the whole photo, then of
-the first mask's box, zoomed; their mean thresholded at 0.5 and cleaned is the mask, and the
+the square round the first mask's box, zoomed; their mean thresholded at 0.5 and cleaned is the mask, and the
 model's own confidence the verdict (:func:`.mask.judge_saliency`). In ``rect`` mode the model
-runs on the rectangle (cropped with a margin). Without onnxruntime, or with
+runs on the rectangle (cropped with a margin) and on the square round it, averaged. Without onnxruntime, or with
 ``method="saliency"``, the classical stage runs, on a small copy of the photo (320 pixels long
 side by default; the mask is scaled back up):
 
@@ -40,10 +40,15 @@ METHODS = ("model", "saliency")
 #: The model's mask: its saliency at least this
 THRESHOLD = 0.5
 #: The zoomed second pass of ``auto``: the first mask's box grown by this share of its width
-#: and height on each side (on the 40 val masks: mean IoU 0.790 -> 0.809, docs/subject.md)
+#: and height on each side, then to a square round its centre (so that the model's square
+#: input does not squash the subject; on the 40 val masks with the official u2netp: mean IoU
+#: 0.802 -> 0.835, boundary F 0.772 -> 0.809, docs/subject.md)
 ZOOM_MARGIN = 0.15
-#: The crop the model sees in ``rect`` mode: the rectangle grown by this share of its size
-RECT_MARGIN = 0.1
+#: ``rect`` mode's two crops, averaged: the rectangle grown by ``RECT_MARGIN`` of its size on
+#: each side, and the square round it grown by ``RECT_SQUARE_MARGIN`` (true boxes + 5% of the
+#: 40 val masks: mean IoU 0.838 with one crop grown by 10% -> 0.849, docs/subject.md)
+RECT_MARGIN = 0.2
+RECT_SQUARE_MARGIN = 0.05
 
 #: Long side of the image the stage computes on, pixels
 SIZE = 320
@@ -205,18 +210,21 @@ def find_subject(image: np.ndarray, mode: str = "auto", *, rect=None, mask=None,
 def model_mask(image: np.ndarray, model: SubjectModel, rect=None) -> tuple[np.ndarray, Verdict]:
     """The model's subject mask, at the image's size, and whether it is a clear subject.
 
-    ``auto`` (``rect`` None): the saliency of the whole image, then of the first mask's box
-    grown by ``ZOOM_MARGIN`` (the model sees the subject at its full input size, so its
-    outline is finer), the two averaged (the zoomed pass counting 0 outside its box),
-    thresholded at ``THRESHOLD`` and cleaned (:func:`.clean_mask`); judged by both
-    passes' confidence together (:func:`.judge_saliency`). ``rect``: the saliency of the rectangle
-    grown by ``RECT_MARGIN``, the mask inside the rectangle (the verdict is not used).
+    ``auto`` (``rect`` None): the saliency of the whole image, then of the square round the
+    first mask's box grown by ``ZOOM_MARGIN`` (the model sees the subject at its full input
+    size and in its own proportions, so its outline is finer), the two averaged (the zoomed
+    pass counting 0 outside its square), thresholded at ``THRESHOLD`` and cleaned
+    (:func:`.clean_mask`); judged by both passes' confidence together
+    (:func:`.judge_saliency`). ``rect``: the mean of the saliencies of the rectangle grown by
+    ``RECT_MARGIN`` and of the square round it grown by ``RECT_SQUARE_MARGIN``, the mask
+    inside the rectangle (the verdict is not used).
     """
     h, w = image.shape[:2]
     if rect is not None:
         sal = np.zeros((h, w), np.float32)
         ys, xs = _grown(rect, RECT_MARGIN, h, w)
         sal[ys, xs] = learned.model_saliency(image[ys, xs], model)
+        sal = (sal + _square_saliency(image, rect, RECT_SQUARE_MARGIN, model)) / 2
         inside = np.zeros((h, w), bool)
         inside[rect[1]:rect[3], rect[0]:rect[2]] = True
         found = clean_mask((sal >= THRESHOLD) & inside)
@@ -226,15 +234,34 @@ def model_mask(image: np.ndarray, model: SubjectModel, rect=None) -> tuple[np.nd
     if not first.any():
         return first, judge_saliency(sal, first, peak, THRESHOLD)
     ys, xs = np.nonzero(first)
-    ys, xs = _grown((xs.min(), ys.min(), xs.max() + 1, ys.max() + 1), ZOOM_MARGIN, h, w)
-    zoomed = np.zeros((h, w), np.float32)
-    zoomed[ys, xs] = learned.model_saliency(image[ys, xs], model)
+    zoomed = _square_saliency(image, (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1),
+                              ZOOM_MARGIN, model)
     # judged on both passes, but with the whole photo's peak: a small subject the whole
     # photo's pass is unsure of is sure once zoomed (BSDS 167062, 300091), while a zoomed
     # texture can look sure where the whole photo's pass was sure of nothing (noise)
     both = (sal + zoomed) / 2
     found = clean_mask(both >= THRESHOLD)
     return found, judge_saliency(both, found, peak, THRESHOLD)
+
+
+def _square_saliency(image, box, margin, model):
+    """The model's saliency of the square round ``box`` (x0, y0, x1, y1) grown by ``margin``
+    of its size on each side, at the image's size (0 outside the square). Where the square
+    leaves the image its edge pixels are repeated: a square the model sees undistorted."""
+    h, w = image.shape[:2]
+    x0, y0, x1, y1 = (float(v) for v in box)
+    dx, dy = margin * (x1 - x0), margin * (y1 - y0)
+    side = max(x1 - x0 + 2 * dx, y1 - y0 + 2 * dy)
+    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+    sx0, sy0 = int(round(cx - side / 2)), int(round(cy - side / 2))
+    sx1, sy1 = int(round(cx + side / 2)), int(round(cy + side / 2))
+    rows = np.clip(np.arange(sy0, sy1), 0, h - 1)
+    cols = np.clip(np.arange(sx0, sx1), 0, w - 1)
+    crop = learned.model_saliency(image[rows][:, cols], model)
+    out = np.zeros((h, w), np.float32)
+    ax0, ay0, ax1, ay1 = max(0, sx0), max(0, sy0), min(w, sx1), min(h, sy1)
+    out[ay0:ay1, ax0:ax1] = crop[ay0 - sy0:ay1 - sy0, ax0 - sx0:ax1 - sx0]
+    return out
 
 
 def _grown(box, margin, h, w):
