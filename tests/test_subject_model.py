@@ -202,3 +202,50 @@ def test_guided_filter_moves_an_edge_onto_the_guide():
     assert cross_p == 46 and 40 <= cross_q <= 44
     flat = guided_filter(guide, np.full((40, 80), 0.3, np.float32), 8, 1e-3)
     assert np.allclose(flat, 0.3, atol=1e-4)
+
+
+def test_the_zoomed_passes_see_square_crops(monkeypatch):
+    """auto's second pass and rect's second crop are squares round the box (the model's
+    square input does not squash a long subject), edge pixels repeated where the square
+    leaves the photo; rect's first crop is the box + RECT_MARGIN, in its own shape."""
+    img = _background(3)
+    bar = np.zeros((H, W), bool)
+    bar[130:170, 20:380] = True                     # a long subject, near the left side
+    img[bar] = (0.95, 0.85, 0.3)
+    seen = []
+    real = model.model_saliency
+
+    def spy(image, *a, **k):
+        seen.append(image.shape[:2])
+        return real(image, *a, **k)
+    monkeypatch.setattr(model, "model_saliency", spy)
+    s = find_subject(img)
+    assert not s.fallback and _iou(s.mask, bar) > 0.8
+    assert seen[0] == (H, W) and len(seen) == 2
+    side = seen[1][0]
+    assert seen[1] == (side, side) and side > W      # wider than the photo: padded
+    seen.clear()
+    box = (10, 100, 390, 200)
+    s = find_subject(img, "rect", rect=box)
+    assert s.mask.any() and not s.fallback
+    assert seen[0] == (100 + 2 * 20, W)             # the box + 20% each side, cut by the photo
+    assert seen[1] == (418, 418)                     # its long side + 5% each side, squared
+
+
+def test_thread_counts_give_the_same_bytes(chelsea):
+    """The session's threads (the cores, at most MAX_THREADS) leave the outputs as one
+    thread's, bit for bit: the masks do not depend on the machine's cores."""
+    import onnxruntime as ort
+    m = shipped_model()
+    x = model.model_input(chelsea, m)
+    outs = []
+    for n in (1, 2):
+        o = ort.SessionOptions()
+        o.intra_op_num_threads = n
+        o.log_severity_level = 3
+        sess = ort.InferenceSession(m.path, o, providers=["CPUExecutionProvider"])
+        outs.append(sess.run(None, {sess.get_inputs()[0].name: x})[0])
+    ours = model.session(m.path)
+    outs.append(ours.run(None, {ours.get_inputs()[0].name: x})[0])
+    assert np.array_equal(outs[0], outs[1]) and np.array_equal(outs[0], outs[2])
+    assert 1 <= model.threads() <= model.MAX_THREADS

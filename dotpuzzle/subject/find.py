@@ -234,8 +234,8 @@ def model_mask(image: np.ndarray, model: SubjectModel, rect=None) -> tuple[np.nd
     if not first.any():
         return first, judge_saliency(sal, first, peak, THRESHOLD)
     ys, xs = np.nonzero(first)
-    zoomed = _square_saliency(image, (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1),
-                              ZOOM_MARGIN, model)
+    box = (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1)
+    zoomed = _square_saliency(image, box, ZOOM_MARGIN, model)
     # judged on both passes, but with the whole photo's peak: a small subject the whole
     # photo's pass is unsure of is sure once zoomed (BSDS 167062, 300091), while a zoomed
     # texture can look sure where the whole photo's pass was sure of nothing (noise)

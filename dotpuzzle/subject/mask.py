@@ -137,7 +137,7 @@ def judge(mask: np.ndarray, min_area: float = 0.01, max_area: float = 0.7,
 
 def judge_saliency(saliency: np.ndarray, mask: np.ndarray, peak: float,
                    threshold: float = 0.5, min_peak: float = 0.5, min_area: float = 0.005,
-                   max_area: float = 0.85, min_held: float = 0.7,
+                   max_area: float = 0.85, min_held: float = 0.65,
                    max_unsure: float = 1.2) -> Verdict:
     """Whether a model's mask is a clear subject, from the model's own confidence.
 
@@ -145,7 +145,8 @@ def judge_saliency(saliency: np.ndarray, mask: np.ndarray, peak: float,
     subject. What says there is none is the saliency itself: nothing the model is sure of, a
     saliency spread over many parts, or one with as much half-sure as sure area (a texture,
     a landscape). The thresholds were set on the 100 BSDS500 val photos (docs/subject.md):
-    every one of the 40 with a true subject mask passes (held >= 0.70, unsure <= 0.99).
+    every one of the 40 with a true subject mask passes (held >= 0.67, 42049's hawk once the
+    square zoomed pass leaves its branch out; unsure <= 0.99).
 
     Parameters
     ----------

@@ -7,22 +7,31 @@ min-max normalised and resized back to the working image, is the saliency in [0,
 
 One ``InferenceSession`` is made per model file and process and reused (:func:`session`):
 making one costs 0.1-0.3 s, more than a run, and batch and serve workers run many photos.
-It runs on **one intra-op thread**: that is the speed target's condition, the machines that
-run batch or serve have a worker per core already, and one thread makes the run's floating
-point order, so its bytes, the same on every machine load (onnxruntime's CPU kernels split
-work by thread count).
+It runs on the cores, at most :data:`MAX_THREADS` intra-op threads, which do not spin while
+they wait (on a loaded machine a spinning thread burns a core for nothing). onnxruntime's CPU
+kernels give each output value to one thread, so the values do not depend on the thread
+count: the outputs of 1 and 2 threads were bit-identical on 10 BSDS photos and the shipped
+model (docs/subject.md); the graph optimisation level does change them (fused kernels), so
+it stays onnxruntime's default.
 """
 from __future__ import annotations
 
 import functools
+import os
 
 import numpy as np
 from PIL import Image
 
 from .zoo import SubjectModel, shipped_model
 
-#: onnxruntime's intra-op threads (see the module's docstring)
-THREADS = 1
+#: onnxruntime's intra-op threads at most (see the module's docstring): two model runs took
+#: 1.4 s of a warm 2.8 s make on one thread
+MAX_THREADS = 2
+
+
+def threads() -> int:
+    """The intra-op threads a session runs on: the cores, at most :data:`MAX_THREADS`."""
+    return max(1, min(MAX_THREADS, os.cpu_count() or 1))
 
 
 def available() -> bool:
@@ -46,9 +55,10 @@ def session(path: str):
     import onnxruntime as ort
 
     options = ort.SessionOptions()
-    options.intra_op_num_threads = THREADS
+    options.intra_op_num_threads = threads()
     options.inter_op_num_threads = 1
     options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+    options.add_session_config_entry("session.intra_op.allow_spinning", "0")
     options.log_severity_level = 3          # no warnings on stderr about unused initialisers
     return ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
 
