@@ -10,7 +10,7 @@ from setuptools import Extension, setup
 KERNELS = ["dotpuzzle/image/_thin.pyx", "dotpuzzle/subject/_maxflow.pyx",
            "dotpuzzle/image/_chains.pyx", "dotpuzzle/puzzle/_chords.pyx",
            "dotpuzzle/subject/_saliency.pyx",
-           "dotpuzzle/image/_flow.pyx"]
+           "dotpuzzle/image/_flow.pyx", "dotpuzzle/puzzle/_labels.pyx"]
 
 
 def _extension(path):

@@ -149,6 +149,36 @@ def test_search_kernels_detect_a_different_move():
     assert rng.bit_generator.state != state
 
 
+def test_kernel_draws_are_numpys_generator_draws():
+    """The compiled kernels' integers(0, n) and random() read PCG64's raw words as numpy's
+    Generator does: the kept 32-bit half, Lemire's rejection (n just above 2**31 rejects
+    half its draws), no draw for n == 1; interleaved, from a stream already mid-word."""
+    from dotpuzzle.puzzle import _labels, draws
+    rng = np.random.default_rng(7)
+    rng.integers(5)                       # keeps a 32-bit half: the state is mid-word
+    pick = np.random.default_rng(1)
+    ns = pick.choice([0, 1, 2, 3, 7, 1000, 2**31 + 1, 2**32 - 1], 4000)
+    raw, st = draws.raw_block(rng, 8000)
+    got = _labels.draws(raw, st, ns)
+    ref = np.array([rng.random() if n == 0 else rng.integers(0, n) for n in ns])
+    assert np.array_equal(got, ref) and not st[3]
+    moved = np.random.default_rng(7)
+    moved.integers(5)
+    draws.settle_state(moved, st)
+    assert moved.bit_generator.state == rng.bit_generator.state
+    # past the block's end the kernel says so
+    raw, st = draws.raw_block(rng, 3)
+    _labels.draws(raw, st, np.zeros(4, np.int64))
+    assert st[3] == 1
+
+
+def test_kernel_constants_are_the_placements():
+    """The kernels' copies of the penalty and the merging rule are labels.py's."""
+    from dotpuzzle.puzzle import _labels
+    assert (_labels.OVERLAP_PENALTY, _labels.MERGE_OVERLAP, _labels.MERGE_GAP) == \
+        (L.OVERLAP_PENALTY, L.MERGE_OVERLAP, L.MERGE_GAP)
+
+
 # Every number reads as its own: the contract's rules (misattached, merged), and a line that
 # runs back beside itself, where the search alone leaves numbers that read as others
 

@@ -1,10 +1,10 @@
-"""Random draws inside numba kernels from a block of a PCG64 stream's raw 64-bit outputs.
+"""Random draws inside compiled kernels from a block of a PCG64 stream's raw 64-bit outputs.
 
-A kernel that took a ``numpy.random.Generator`` made numba compile its Generator support
-(``integers`` and ``random`` alone took about 3 s, on every first run after an install,
-docs/benchmarks.md section 14) and import it in every process. Here the caller draws the raw
-words beforehand (``PCG64.random_raw`` on a copy of the generator's bit generator) and the
-kernel reads them through the same formulas as numpy's (and numba's) Generator:
+The annealing of :mod:`dotpuzzle.puzzle.labels` draws from a ``numpy.random.Generator`` in
+its inner loop, which runs compiled (``_labels.pyx``) and cannot call the Generator. Here the
+caller draws the raw words beforehand (``PCG64.random_raw`` on a copy of the generator's bit
+generator) and the kernel reads them through the same formulas as numpy's Generator
+(``_labels.pyx``: ``_integers``, ``_random``; ``_labels.draws`` runs them from Python):
 
 - ``integers(0, n)`` for ``n < 2**32``: Lemire's rejection on the bit generator's 32-bit
   output, which PCG64 takes from the low half of a 64-bit word and keeps the high half for
@@ -16,56 +16,7 @@ The stream's state is an int64 array ``[position, has_uint32, uinteger, overflow
 """
 from __future__ import annotations
 
-import numba
 import numpy as np
-
-_LOW32 = np.uint64(0xFFFFFFFF)
-_SHIFT32 = np.uint64(32)
-_SHIFT11 = np.uint64(11)
-
-
-@numba.njit(nogil=True)
-def next_uint64(raw, st):
-    """The next 64-bit word (0, and the overflow flag set, past the block's end)."""
-    if st[0] >= len(raw):
-        st[3] = 1
-        return np.uint64(0)
-    x = raw[st[0]]
-    st[0] += 1
-    return x
-
-
-@numba.njit(nogil=True)
-def next_uint32(raw, st):
-    """PCG64's 32-bit output: the high half of the last word if kept, else a new word's low
-    half (its high half kept)."""
-    if st[1]:
-        st[1] = 0
-        return np.uint64(st[2])
-    x = next_uint64(raw, st)
-    st[1] = 1
-    st[2] = np.int64(x >> _SHIFT32)
-    return x & _LOW32
-
-
-@numba.njit(nogil=True)
-def integers(raw, st, n):
-    """``Generator.integers(0, n)`` for ``1 <= n < 2**32``."""
-    if n == 1:
-        return np.int64(0)
-    excl = np.uint64(n)
-    m = next_uint32(raw, st) * excl
-    if (m & _LOW32) < excl:
-        threshold = (_LOW32 - np.uint64(n - 1)) % excl
-        while (m & _LOW32) < threshold:
-            m = next_uint32(raw, st) * excl
-    return np.int64(m >> _SHIFT32)
-
-
-@numba.njit(nogil=True)
-def random(raw, st):
-    """``Generator.random()``."""
-    return np.float64(next_uint64(raw, st) >> _SHIFT11) * (1.0 / 9007199254740992.0)
 
 
 def raw_block(rng, n):

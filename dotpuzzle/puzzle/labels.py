@@ -29,11 +29,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .draws import integers, random, raw_block, settle_state
+from ._labels import _anneal, _choose, _dot_hits, _greedy, _overlaps, _settle
+from .draws import raw_block, settle_state
 
 RINGS_MM = (0.3, 0.9, 1.6, 2.5, 3.5)  # gap between a dot's edge and its label's box
 DIRECTIONS = 16
@@ -239,57 +239,6 @@ def _nearest_hits(flat, xy, radii, reach):
     return (_circle_hits_box(flat[:, None, :], xy[ids_c], radii[ids_c]) & valid).any(axis=1)
 
 
-@numba.njit(cache=True, nogil=True)
-def _bins(x, y, cell):
-    """Points binned on a grid of square cells ``cell`` wide from their least x and y: the
-    grid's origin and size, each cell's range ``start[g]:start[g + 1]`` of ``members`` (the
-    points in cell order, stable), and each point's cell."""
-    lx, ly = x.min(), y.min()
-    nx = int((x.max() - lx) / cell) + 1
-    ny = int((y.max() - ly) / cell) + 1
-    of = np.empty(len(x), np.int64)
-    start = np.zeros(nx * ny + 1, np.int64)
-    for m in range(len(x)):
-        of[m] = int((y[m] - ly) / cell) * nx + int((x[m] - lx) / cell)
-        start[of[m] + 1] += 1
-    for g in range(nx * ny):
-        start[g + 1] += start[g]
-    members, fill = np.empty(len(x), np.int64), start[:-1].copy()
-    for m in range(len(x)):
-        members[fill[of[m]]] = m
-        fill[of[m]] += 1
-    return lx, ly, nx, ny, start, members, of
-
-
-@numba.njit(cache=True, nogil=True)
-def _dot_hits(flat, xy, radii, reach):
-    """Whether each box meets a dot's disc, and how many dots lie within ``reach`` of its
-    centre (a little more: a bound). The dots are binned on a grid of cells ``reach`` wide,
-    so each box looks at the 3 x 3 cells around its centre."""
-    n = len(flat)
-    cell = reach * 1.001 + 1e-9
-    # contiguous copies: _bins then compiles for one array layout, as _overlaps calls it
-    lx, ly, nx, ny, start, members, _ = _bins(xy[:, 0].copy(), xy[:, 1].copy(), cell)
-    hits, near = np.zeros(n, np.bool_), np.zeros(n, np.int64)
-    bound = (reach * (1 + 1e-9)) ** 2
-    for b in range(n):
-        cx, cy = 0.5 * (flat[b, 0] + flat[b, 2]), 0.5 * (flat[b, 1] + flat[b, 3])
-        gx, gy = int(np.floor((cx - lx) / cell)), int(np.floor((cy - ly) / cell))
-        for yy in range(max(gy - 1, 0), min(gy + 2, ny)):
-            for xx in range(max(gx - 1, 0), min(gx + 2, nx)):
-                g = yy * nx + xx
-                for p in range(start[g], start[g + 1]):
-                    m = members[p]
-                    px, py = xy[m, 0], xy[m, 1]
-                    if (px - cx) ** 2 + (py - cy) ** 2 <= bound:
-                        near[b] += 1
-                    x = min(max(px, flat[b, 0]), flat[b, 2])
-                    y = min(max(py, flat[b, 1]), flat[b, 3])
-                    if (x - px) ** 2 + (y - py) ** 2 < radii[m] * radii[m]:
-                        hits[b] = True
-    return hits, near
-
-
 def line_cover(flat, line_pts, line_step):
     """How many samples of the hidden line fall under each box (n, 4), grown by a step.
 
@@ -349,63 +298,6 @@ def conflicts(flat, owner, allowed, merging=False):
                      np.flatnonzero(allowed), READ_SLACK_MM if merging else -1.0)
 
 
-@numba.njit(cache=True, nogil=True)
-def _overlaps(flat, owner, ok, slack):
-    """The overlaps among the boxes ``ok`` (increasing), and with ``slack`` >= 0 the pairs
-    that read as one number. Their centres are binned on a grid of cells as wide as the
-    largest box (and the gap that merges), so a box meets only boxes of the 3 x 3 cells
-    around it."""
-    n, m = len(flat), len(ok)
-    ptr = np.zeros(n + 1, np.int64)
-    if m == 0:
-        return ptr, np.zeros(0, np.int64)
-    cx = 0.5 * (flat[ok, 0] + flat[ok, 2])
-    cy = 0.5 * (flat[ok, 1] + flat[ok, 3])
-    width, height = (flat[ok, 2] - flat[ok, 0]).max(), (flat[ok, 3] - flat[ok, 1]).max()
-    size = max(width, height)
-    if slack >= 0:
-        size = max(width + MERGE_GAP * height + slack, height)
-    cell = size * 1.001 + 1e-9
-    _, _, nx, ny, start, members, of = _bins(cx, cy, cell)
-    gx, gy = of % nx, of // nx
-    # the boxes in cell order, copied so that a cell's boxes lie side by side
-    idx = ok[members]
-    box, own = flat[idx], owner[idx]
-    nbr = np.empty(16 * m, np.int64)
-    used = 0
-    for p in range(m):
-        a = ok[p]
-        ax0, ay0, ax1, ay1 = flat[a, 0], flat[a, 1], flat[a, 2], flat[a, 3]
-        for yy in range(max(gy[p] - 1, 0), min(gy[p] + 2, ny)):
-            for xx in range(max(gx[p] - 1, 0), min(gx[p] + 2, nx)):
-                g = yy * nx + xx
-                for q in range(start[g], start[g + 1]):
-                    if own[q] == owner[a]:
-                        continue
-                    if ax0 < box[q, 2] and box[q, 0] < ax1 and ay0 < box[q, 3] \
-                            and box[q, 1] < ay1 or slack >= 0 and _merge(
-                                ax0, ay0, ax1, ay1, box[q, 0], box[q, 1], box[q, 2], box[q, 3],
-                                slack):
-                        if used == len(nbr):
-                            nbr = np.concatenate((nbr, np.empty(len(nbr), np.int64)))
-                        nbr[used] = idx[q]
-                        used += 1
-        ptr[a + 1] = used
-    for j in range(n):           # rows of boxes not allowed stay empty
-        ptr[j + 1] = max(ptr[j + 1], ptr[j])
-    return ptr, nbr[:used]
-
-
-@numba.njit(cache=True, nogil=True)
-def _merge(ax0, ay0, ax1, ay1, bx0, by0, bx1, by1, slack):
-    """:func:`_merging` of two boxes, in a kernel."""
-    hmin = min(ay1 - ay0, by1 - by0)
-    vover = min(ay1, by1) - max(ay0, by0)
-    gap = max(bx0 - ax1, ax0 - bx1)
-    return vover >= MERGE_OVERLAP * hmin - slack and gap >= -slack \
-        and gap < MERGE_GAP * hmin + slack
-
-
 @dataclass
 class Choice:
     """The search's state: a candidate for every dot, and the overlaps that makes.
@@ -431,83 +323,9 @@ class Choice:
 
 
 # The search makes some 10^5 single-label moves per placement, and a placement runs several
-# times per puzzle (smaller type, fewer dots): its loops are numba kernels over the Choice's
-# arrays, one move at a time as in Python, drawing from the same Generator in the same order.
-
-@numba.njit(cache=True, nogil=True)
-def _choose(ptr, nbr, choice, overlap, C, i, c):
-    old = choice[i]
-    if old >= 0:
-        f = i * C + old
-        for m in range(ptr[f], ptr[f + 1]):
-            overlap[nbr[m]] -= 1
-    choice[i] = c
-    if c >= 0:
-        f = i * C + c
-        for m in range(ptr[f], ptr[f + 1]):
-            overlap[nbr[m]] += 1
-
-
-@numba.njit(cache=True, nogil=True)
-def _energy(cost, overlap, i, c):
-    # c = -1 reads the last candidate, as numpy's indexing does
-    return cost[i, c] + OVERLAP_PENALTY * overlap[i * cost.shape[1] + c]
-
-
-@numba.njit(cache=True, nogil=True)
-def _best(cost, overlap, i):
-    """The first of dot i's candidates with the least energy (``np.argmin``)."""
-    C = cost.shape[1]
-    arg, best = 0, cost[i, 0] + OVERLAP_PENALTY * overlap[i * C]
-    for c in range(1, C):
-        e = cost[i, c] + OVERLAP_PENALTY * overlap[i * C + c]
-        if e < best:
-            arg, best = c, e
-    return arg
-
-
-@numba.njit(cache=True, nogil=True)
-def _greedy(cost, ptr, nbr, choice, overlap, order, n_ok):
-    for i in order:
-        if n_ok[i] > 0:
-            _choose(ptr, nbr, choice, overlap, cost.shape[1], i, _best(cost, overlap, i))
-
-
-@numba.njit(cache=True, nogil=True)
-def _anneal(cost, ptr, nbr, choice, overlap, movable, opt_ptr, opts, raw, st, steps):
-    C = cost.shape[1]
-    temp0, temp1 = 20.0, 0.05
-    for t in range(steps):
-        i = movable[integers(raw, st, len(movable))]
-        c = opts[opt_ptr[i] + integers(raw, st, opt_ptr[i + 1] - opt_ptr[i])]
-        cur = choice[i]
-        if c == cur:
-            continue
-        # the change: own cost, and overlaps with the others' current labels
-        _choose(ptr, nbr, choice, overlap, C, i, np.int64(-1))  # not a literal: one compile
-        d = _energy(cost, overlap, i, c) - _energy(cost, overlap, i, cur)
-        if d <= 0:
-            take = True
-        else:
-            temp = temp0 * (temp1 / temp0) ** (t / max(steps - 1, 1))
-            take = random(raw, st) < math.exp(-d / temp)
-        _choose(ptr, nbr, choice, overlap, C, i, c if take else cur)
-
-
-@numba.njit(cache=True, nogil=True)
-def _settle(cost, ptr, nbr, choice, overlap, movable, sweeps):
-    C = cost.shape[1]
-    for _ in range(sweeps):
-        changed = False
-        for i in movable:
-            cur = choice[i]
-            _choose(ptr, nbr, choice, overlap, C, i, np.int64(-1))  # not a literal: one compile
-            c = _best(cost, overlap, i)
-            _choose(ptr, nbr, choice, overlap, C, i, c)
-            changed |= c != cur
-        if not changed:
-            break
-
+# times per puzzle (smaller type, fewer dots): its loops are compiled kernels (_labels.pyx)
+# over the Choice's arrays, one move at a time as in Python, drawing from the same Generator
+# in the same order.
 
 def greedy_start(ch, n_ok):
     """The dots with fewest allowed candidates first, each at its best place given those
