@@ -122,7 +122,7 @@ def _make_output(args):
 
 
 def cmd_make(args):
-    from .. import api, debug
+    from .. import api
     from ..puzzle.page import save_pdf, save_png, save_svg
 
     out = _make_output(args)
@@ -152,6 +152,7 @@ def cmd_make(args):
         if args.json:
             api.save_json(api.result_json(drawing, puzzle=puzzle), args.json)
     if args.debug_dir:
+        from .. import debug          # only here: its PIL.ImageDraw costs every make 10 ms
         debug.edges_pictures(args.debug_dir, drawing.photo, drawing.edges, drawing.timings)
         debug.graph_pictures(args.debug_dir, drawing, drawing.line(puzzle.level, args.seed))
         debug.subject_picture(args.debug_dir, drawing.photo, drawing.subject)

@@ -11,8 +11,6 @@ from __future__ import annotations
 import io
 from datetime import datetime, timezone
 
-from PIL import Image, ImageDraw, ImageFont
-
 from ..drawing.fonts import BOLD, REGULAR, font_path, register_fonts
 from ..output import write_bytes, write_text
 from .layout import PT_MM, Puzzle
@@ -280,6 +278,10 @@ def svg_text(p: Puzzle) -> str:
 
 def png_bytes(p: Puzzle, dpi=150, key=False) -> bytes:
     """The worksheet (or the key) page as PNG."""
+    # imported here: a make without --png never draws one (Pillow's ImageFont, its
+    # FreeType, and ImageDraw cost every make 20-50 ms to import)
+    from PIL import Image, ImageDraw, ImageFont
+
     w, h = p.layout.size_mm
     k = dpi / 25.4
     img = Image.new("RGB", (round(w * k), round(h * k)), "white")

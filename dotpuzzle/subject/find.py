@@ -25,7 +25,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from PIL import Image
-from skimage.filters import threshold_otsu
 
 from ..errors import UsageError
 from ..image.lab import rgb_to_lab_planes
@@ -327,6 +326,7 @@ def _rect_seeds(lab, rect, segments):
 
 
 def _threshold(sal):
+    from skimage.filters import threshold_otsu      # only the graph cut's: 10 ms of imports
     return threshold_otsu(sal) if sal.max() > sal.min() else 1.0
 
 

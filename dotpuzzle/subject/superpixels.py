@@ -9,7 +9,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from skimage.segmentation import slic
 
 
 @dataclass(frozen=True)
@@ -65,6 +64,10 @@ def superpixels(lab: np.ndarray, n_segments: int = 300, compactness: float = 20.
     -------
     Regions
     """
+    # imported here: only the classical subject stage (no model) runs it, and skimage's
+    # segmentation brings scipy.cluster (some 20 ms of every make's start-up)
+    from skimage.segmentation import slic
+
     # slic rescales the image to [0, 1] first; this keeps compactness in CIELAB units
     span = max(float(lab.max() - lab.min()), 1e-6)
     labels = slic(lab, n_segments=n_segments, compactness=compactness / span, convert2lab=False,
