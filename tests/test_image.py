@@ -289,29 +289,35 @@ def test_contrast_pruning_keeps_boundaries_and_drops_lines():
     assert len(pruned.segments) == len(paper.segments) - len(near_line(paper))
 
 
-def test_first_run_gives_the_same_bytes_as_cached_runs(tmp_path):
-    # numba compiles on the first run after install and loads its cache afterwards: both must
-    # give the same bytes (the bilateral passes with fastmath once rounded differently)
+def test_the_edge_stage_compiles_nothing_on_a_first_run(tmp_path):
+    # its kernels are built with the package (Cython): a first run after an install, numba's
+    # cache empty, neither imports numba nor writes to its cache, and two runs give the same
+    # bytes on every path of the FDoG
     import subprocess
     import sys
     code = """
-import hashlib, numpy as np
+import hashlib, sys, numpy as np
+from dotpuzzle.image.edges import detect_edges
 from dotpuzzle.image.bilateral import bilateral_planar
 from dotpuzzle.image.fdog import edge_tangent_flow, fdog_edges
 from dotpuzzle.image.lab import rgb_to_lab_planes
 from dotpuzzle.image.thin import thin
+from dotpuzzle.params import Params
 rng = np.random.default_rng(0)
 rgb = rng.random((96, 128, 3)).astype(np.float32)
+e = detect_edges(rgb, Params())
 f = bilateral_planar(rgb_to_lab_planes(rgb, 2.55), 4.0, 20.0, 2)
 tx, ty = edge_tangent_flow(f[0])
 m, h = fdog_edges(f[0], tx, ty)
-h2 = fdog_edges(f[0], tx, ty, flow_sampling="bilinear")[1]
-h3 = fdog_edges(f[0], tx, ty, flow_sampling="subpixel")[1]
-for a in (f, tx, h, thin(m), h2, h3):
+h2 = fdog_edges(f[0], tx, ty, flow_sampling="bilinear", sampling="nearest")[1]
+h3 = fdog_edges(f[0], tx, ty, flow_sampling="subpixel", mode="minmax")[1]
+for a in (e.maps, f, tx, h, thin(m), h2, h3):
     print(hashlib.sha1(np.ascontiguousarray(a).tobytes()).hexdigest())
+print("numba" in sys.modules)
 """
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
     runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                            env=env, check=True).stdout for _ in range(2)]
-    assert any((tmp_path / "numba").rglob("*.nbi"))           # the second run used the cache
-    assert runs[0] == runs[1] and runs[0].count("\n") == 6
+    assert not (tmp_path / "numba").exists() or not any((tmp_path / "numba").iterdir())
+    assert runs[0] == runs[1] and runs[0].count("\n") == 8
+    assert runs[0].splitlines()[-1] == "False"                 # numba never imported

@@ -1,25 +1,31 @@
-"""The image kernels' rows shared out over threads, in place of numba's ``parallel=True``.
+"""The image kernels' rows shared out over threads.
 
-Each kernel is a serial numba function, compiled with ``nogil=True``, that works on a band of
-rows ``[y0, y1)`` (or of pixels); :func:`over_rows` runs it on one band per thread. Every
-pixel is computed on its own as before, so the bytes do not depend on the thread count.
+Each kernel is a Cython function (``_lab.pyx``, ``_bilateral.pyx``, ``_fdog.pyx``, ...,
+compiled with the package) that releases the GIL and works on a band of rows ``[y0, y1)``
+(or of pixels); :func:`over_rows` runs it on one band per thread. Every pixel is computed on
+its own, so the bytes do not depend on the thread count.
 
-Why not ``prange``: a parallel kernel takes numba about 2.4 times as long to compile as the
-same loop serial (the first ``make`` after an install compiles every kernel), and GNU
-OpenMP's threads spin while they wait for each other, which on a loaded machine costs CPU
-time for nothing (docs/benchmarks.md, sections 13 and 14). The thread count is numba's,
-``NUMBA_NUM_THREADS`` (one per core unless set), as it was for the parallel kernels.
+Why not OpenMP (``prange``): it needs the compiler's OpenMP runtime at build time (clang on
+macOS has none by default) and GNU OpenMP's threads spin while they wait for each other, which
+on a loaded machine costs CPU time for nothing (docs/benchmarks.md, sections 13 and 14).
 """
 from __future__ import annotations
 
+import os
 import threading
-
-import numba
 
 
 def thread_count() -> int:
-    """How many threads the kernels use: ``NUMBA_NUM_THREADS``, one per core by default."""
-    return max(1, int(numba.config.NUMBA_NUM_THREADS))
+    """How many threads the kernels use: ``NUMBA_NUM_THREADS`` if set (the name batch workers
+    and users already set, from when these kernels were numba's), else one per core this
+    process may run on."""
+    value = os.environ.get("NUMBA_NUM_THREADS", "")
+    if value.strip().isdigit():
+        return max(1, int(value))
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:                  # no sched_getaffinity (macOS, Windows)
+        return max(1, os.cpu_count() or 1)
 
 
 def over_rows(kernel, n: int, *args) -> None:
