@@ -15,8 +15,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from ._bilateral import bilateral_pass
-from .rows import over_rows
+from .rows import kernels, over_rows
+
+_bilateral = kernels("_bilateral")
 
 
 def bilateral_planar(planes, sigma_domain, sigma_range, iterations=1, truncate=2.0):
@@ -47,8 +48,8 @@ def bilateral_planar(planes, sigma_domain, sigma_range, iterations=1, truncate=2
     inv = np.float32(1.0 / (16.0 * 2.0 * sigma_range ** 2))
     b = np.empty_like(a)
     for _ in range(iterations):
-        over_rows(bilateral_pass, a.shape[1], a, b, spatial, inv, False)
-        over_rows(bilateral_pass, a.shape[1], b, a, spatial, inv, True)
+        over_rows(_bilateral.bilateral_pass, a.shape[1], a, b, spatial, inv, False)
+        over_rows(_bilateral.bilateral_pass, a.shape[1], b, a, spatial, inv, True)
     return a
 
 

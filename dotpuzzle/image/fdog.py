@@ -25,9 +25,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from . import _fdog
+
 from ._flow import flow_step
-from .rows import over_rows, thread_count
+from .rows import kernels, over_rows, thread_count
+
+_fdog = kernels("_fdog")
 
 
 def edge_tangent_flow(gray, radius=5, iterations=3, eta=1.0):

@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._lab import rgb_to_lab
-from .rows import over_rows
+from .rows import kernels, over_rows
+
+_lab = kernels("_lab")
 
 # skimage.color.colorconv.xyz_from_rgb, each row divided by the D65 white's component: every
 # X/Xn, Y/Yn, Z/Zn of a colour in [0, 1]^3 then lies in [0, 1]
@@ -44,5 +45,5 @@ def rgb_to_lab_planes(image, scale=1.0):
     """
     rgb = np.ascontiguousarray(image, dtype=np.float32)
     out = np.empty((3,) + rgb.shape[:2], np.float32)
-    over_rows(rgb_to_lab, rgb.shape[0], rgb, _M, _LINEAR, _F, float(scale), out)
+    over_rows(_lab.rgb_to_lab, rgb.shape[0], rgb, _M, _LINEAR, _F, float(scale), out)
     return out

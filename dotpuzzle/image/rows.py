@@ -5,12 +5,17 @@ compiled with the package) that releases the GIL and works on a band of rows ``[
 (or of pixels); :func:`over_rows` runs it on one band per thread. Every pixel is computed on
 its own, so the bytes do not depend on the thread count.
 
+The filters (lab, bilateral, fdog) are built twice on x86-64, for any CPU (SSE2) and for CPUs
+with AVX2 (setup.py): :func:`kernels` picks the build this CPU can run. Neither uses FMA or
+fast-math, so both give the same bits.
+
 Why not OpenMP (``prange``): it needs the compiler's OpenMP runtime at build time (clang on
 macOS has none by default) and GNU OpenMP's threads spin while they wait for each other, which
 on a loaded machine costs CPU time for nothing (docs/benchmarks.md, sections 13 and 14).
 """
 from __future__ import annotations
 
+import importlib
 import os
 import threading
 
@@ -26,6 +31,25 @@ def thread_count() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:                  # no sched_getaffinity (macOS, Windows)
         return max(1, os.cpu_count() or 1)
+
+
+def _has_avx2() -> bool:
+    try:                                    # numpy's own run-time dispatch table
+        from numpy._core._multiarray_umath import __cpu_features__
+    except ImportError:                     # numpy 1.x
+        from numpy.core._multiarray_umath import __cpu_features__
+    return bool(__cpu_features__.get("AVX2"))
+
+
+def kernels(name: str):
+    """The compiled module ``dotpuzzle.image.<name>``, or its AVX2 build ``<name>_avx2`` where
+    it was built and this CPU has AVX2."""
+    if _has_avx2():
+        try:
+            return importlib.import_module(f"{__package__}.{name}_avx2")
+        except ImportError:                 # built without it (not x86-64)
+            pass
+    return importlib.import_module(f"{__package__}.{name}")
 
 
 def over_rows(kernel, n: int, *args) -> None:
