@@ -43,3 +43,31 @@ def test_same_bits_on_any_thread_count(monkeypatch):
     for other in results[1:]:
         for a, b in zip(results[0], other):
             assert a.tobytes() == b.tobytes()
+
+
+def test_the_avx2_build_gives_the_bits_of_the_baseline_build(monkeypatch):
+    # setup.py builds the filters twice on x86-64; rows.kernels picks one by the CPU: neither
+    # may use FMA or fast-math, or a photo's puzzle would depend on the machine
+    import importlib
+    try:
+        builds = [[importlib.import_module(f"dotpuzzle.image._{m}{v}")
+                   for m in ("lab", "bilateral", "fdog")] for v in ("", "_avx2")]
+    except ImportError:
+        pytest.skip("no AVX2 build here (not x86-64)")
+    from dotpuzzle.image import lab
+    rng = np.random.default_rng(5)
+    rgb = rng.random((37, 70, 3)).astype(np.float32)
+    results = []
+    for build in builds:
+        for module, kernels in zip((lab, bilateral, fdog), build):
+            monkeypatch.setattr(module, "_" + kernels.__name__.split("._")[1].split("_")[0],
+                                kernels)
+        planes = lab.rgb_to_lab_planes(rgb, 2.55)
+        f = bilateral.bilateral_planar(planes, 3.0, 20.0, 2)
+        tx, ty = fdog.edge_tangent_flow(f[0] / 2.55)
+        h = [fdog.fdog_response(f[0] / 2.55, tx, ty, sampling=s, flow_sampling=fs)
+             for s in ("bilinear", "nearest") for fs in ("nearest", "subpixel", "bilinear")]
+        results.append([planes, f, tx, ty, *h])
+    assert builds[0][1] is not builds[1][1]
+    for a, b in zip(*results):
+        assert a.tobytes() == b.tobytes()

@@ -110,49 +110,54 @@ cdef inline Py_ssize_t _run(const unsigned char[:, ::1] tiles, Py_ssize_t trow,
     return j
 
 
-cdef void _dog_bilinear(const float[:, ::1] img, const float[:, ::1] tx, const float[:, ::1] ty,
-                        const float* kernel, Py_ssize_t r, float[:, ::1] out, Py_ssize_t y,
-                        Py_ssize_t xa, Py_ssize_t xb) noexcept nogil:
-    cdef Py_ssize_t h = img.shape[0], w = img.shape[1], x, k, x0, y0
-    cdef float xmax = <float>(w - 1.001), ymax = <float>(h - 1.001)
-    cdef float nx, ny, acc, px, py, ax, ay, a, b, c, d, top, bot
+cdef void _dog_bilinear(const float* img, Py_ssize_t h, Py_ssize_t w, const float* tx,
+                        const float* ty, const float* kernel, Py_ssize_t r, float* out,
+                        Py_ssize_t y, Py_ssize_t xa, Py_ssize_t xb) noexcept nogil:
+    # row y's pixels xa..xb; k outside, x inside, each pixel's sum in the order of k: the
+    # loop over x is a vector of gathers (AVX2), with no dependency between pixels
+    cdef Py_ssize_t x, k
+    cdef int x0, y0, j, wi = <int>w
+    cdef float xmax = <float>(w - 1.001), ymax = <float>(h - 1.001), fk, kw
+    cdef float px, py, ax, ay, a, b, c, d, top, bot
     for x in range(xa, xb):
-        nx = ty[y, x]           # gradient direction n = tangent rotated back
-        ny = -tx[y, x]
-        acc = 0.0
-        for k in range(-r, r + 1):
-            px = _clamp(<float>x + <float>k * nx, 0.0, xmax)
-            py = _clamp(<float>y + <float>k * ny, 0.0, ymax)
-            x0 = <Py_ssize_t>px
-            y0 = <Py_ssize_t>py
+        out[x] = 0.0
+    for k in range(-r, r + 1):
+        fk = <float>k
+        kw = kernel[k + r]
+        for x in range(xa, xb):
+            # the gradient direction n = the tangent rotated back: (ty, -tx)
+            px = _clamp(<float>x + fk * ty[x], 0.0, xmax)
+            py = _clamp(<float>y + fk * -tx[x], 0.0, ymax)
+            x0 = <int>px
+            y0 = <int>py
             ax = px - <float>x0
             ay = py - <float>y0
-            a = img[y0, x0]
-            b = img[y0, x0 + 1]
-            c = img[y0 + 1, x0]
-            d = img[y0 + 1, x0 + 1]
+            j = y0 * wi + x0
+            a = img[j]
+            b = img[j + 1]
+            c = img[j + wi]
+            d = img[j + wi + 1]
             top = a + (b - a) * ax
             bot = c + (d - c) * ax
-            acc = acc + kernel[k + r] * (top + (bot - top) * ay)
-        out[y, x] = acc
+            out[x] = out[x] + kw * (top + (bot - top) * ay)
 
 
-cdef void _dog_nearest(const float[:, ::1] img, const float[:, ::1] tx, const float[:, ::1] ty,
-                       const float* kernel, Py_ssize_t r, float[:, ::1] out, Py_ssize_t y,
-                       Py_ssize_t xa, Py_ssize_t xb) noexcept nogil:
-    # floor(p + 1/2) rounds p to its pixel
-    cdef Py_ssize_t h = img.shape[0], w = img.shape[1], x, k
-    cdef float xmax = <float>(w - 1), ymax = <float>(h - 1)
-    cdef float nx, ny, acc, px, py
+cdef void _dog_nearest(const float* img, Py_ssize_t h, Py_ssize_t w, const float* tx,
+                       const float* ty, const float* kernel, Py_ssize_t r, float* out,
+                       Py_ssize_t y, Py_ssize_t xa, Py_ssize_t xb) noexcept nogil:
+    # as _dog_bilinear, the nearest pixel read: floor(p + 1/2) rounds p to its pixel
+    cdef Py_ssize_t x, k
+    cdef int wi = <int>w
+    cdef float xmax = <float>(w - 1), ymax = <float>(h - 1), fk, kw, px, py
     for x in range(xa, xb):
-        nx = ty[y, x]
-        ny = -tx[y, x]
-        acc = 0.0
-        for k in range(-r, r + 1):
-            px = _clamp(<float>x + <float>0.5 + <float>k * nx, 0.0, xmax)
-            py = _clamp(<float>y + <float>0.5 + <float>k * ny, 0.0, ymax)
-            acc = acc + kernel[k + r] * img[<Py_ssize_t>py, <Py_ssize_t>px]
-        out[y, x] = acc
+        out[x] = 0.0
+    for k in range(-r, r + 1):
+        fk = <float>k
+        kw = kernel[k + r]
+        for x in range(xa, xb):
+            px = _clamp(<float>x + <float>0.5 + fk * ty[x], 0.0, xmax)
+            py = _clamp(<float>y + <float>0.5 + fk * -tx[x], 0.0, ymax)
+            out[x] = out[x] + kw * img[<int>py * wi + <int>px]
 
 
 def dog_across(const float[:, ::1] img, const float[:, ::1] tx, const float[:, ::1] ty,
@@ -171,9 +176,11 @@ def dog_across(const float[:, ::1] img, const float[:, ::1] tx, const float[:, :
                 j = _run(tiles, trow, 0, &end)
                 while j < tiles.shape[1]:
                     if nearest:
-                        _dog_nearest(img, tx, ty, kp, r, out, y, j * TILE, min(w, end * TILE))
+                        _dog_nearest(&img[0, 0], h, w, &tx[y, 0], &ty[y, 0], kp, r,
+                                     &out[y, 0], y, j * TILE, min(w, end * TILE))
                     else:
-                        _dog_bilinear(img, tx, ty, kp, r, out, y, j * TILE, min(w, end * TILE))
+                        _dog_bilinear(&img[0, 0], h, w, &tx[y, 0], &ty[y, 0], kp, r,
+                                      &out[y, 0], y, j * TILE, min(w, end * TILE))
                     j = _run(tiles, trow, end, &end)
 
 
