@@ -10,8 +10,11 @@ from libc.math cimport sqrtf
 from libc.stdint cimport int32_t, int64_t, uint16_t
 from libc.stdlib cimport malloc, free
 
-# the tile side of fdog.TILE
-DEF TILE = 4
+cdef enum:
+    TILE = 4
+
+#: the side of the tiles that FDoG's rounds after the first filter again (fdog.TILE)
+TILE_SIDE = TILE
 
 
 cdef float* _scratch(Py_ssize_t n) except NULL nogil:

@@ -40,17 +40,20 @@ def bilateral_planar(planes, sigma_domain, sigma_range, iterations=1, truncate=2
     -------
     ndarray of float32, shape (3, H, W)
     """
-    a = np.array(planes, dtype=np.float32, order="C")  # a copy: the passes ping-pong in place
+    src = np.ascontiguousarray(planes, dtype=np.float32)   # the caller's planes, read only
     r = max(1, int(math.ceil(truncate * sigma_domain)))
     k = np.arange(-r, r + 1, dtype=np.float32)
     spatial = np.exp(-(k * k) / (2.0 * sigma_domain ** 2)).astype(np.float32)
     # x = d^2 / (2 sigma^2), pre-divided by 16 for the (1 - x/16)^16 form of exp(-x)
     inv = np.float32(1.0 / (16.0 * 2.0 * sigma_range ** 2))
-    b = np.empty_like(a)
+    a = np.empty_like(src)
+    b = np.empty_like(src)
     for _ in range(iterations):
-        over_rows(_bilateral.bilateral_pass, a.shape[1], a, b, spatial, inv, False)
+        # rows into b, then columns into a, which the next round reads
+        over_rows(_bilateral.bilateral_pass, a.shape[1], src, b, spatial, inv, False)
         over_rows(_bilateral.bilateral_pass, a.shape[1], b, a, spatial, inv, True)
-    return a
+        src = a
+    return a if iterations > 0 else src.copy()
 
 
 def bilateral_separable(image, sigma_domain, sigma_range, iterations=1, truncate=2.0):

@@ -58,9 +58,11 @@ def edge_tangent_flow(gray, radius=5, iterations=3, eta=1.0):
     top = float(mag.max())
     norm = np.where(mag > 1e-9, mag, 1.0)
     # tangent = gradient rotated by 90 degrees
-    tx = (-gy / norm).astype(np.float32)
-    ty = (gx / norm).astype(np.float32)
-    mag = (mag / top if top > 0 else mag).astype(np.float32)
+    tx = np.negative(gy, out=gy)
+    tx /= norm
+    ty = np.divide(gx, norm, out=gx)
+    if top > 0:
+        mag /= np.float32(top)
     ox = np.empty_like(tx)
     oy = np.empty_like(ty)
     for _ in range(iterations):
@@ -69,7 +71,7 @@ def edge_tangent_flow(gray, radius=5, iterations=3, eta=1.0):
     return tx, ty
 
 
-TILE = 4
+TILE = _fdog.TILE_SIDE       # pixels a side, as the kernels have it
 TILE_WORD = np.uint32        # TILE bytes
 
 
