@@ -485,3 +485,17 @@ def test_draw_refuses_a_bad_subject_before_the_work(argv, said, small, tmp_path,
     assert rc == 2, err
     assert err.startswith(f"dotpuzzle: {said.replace('OUT', str(tmp_path))}"), err
     assert err.count("\n") == 1 and list(tmp_path.iterdir()) == []
+
+
+def test_draw_auto_that_falls_back_draws_the_whole_photo_and_says_so(small, tmp_path, capsys,
+                                                                     monkeypatch):
+    from dotpuzzle import api
+    from dotpuzzle.puzzle.compose import _whole_photo
+    monkeypatch.setattr(api, "photo_subject", lambda photo, subject, *how, **kw: _whole_photo(
+        *photo.image.shape[:2], "no clear subject: nothing stands out"))
+    a, b = tmp_path / "a.svg", tmp_path / "b.svg"
+    assert main(["draw", str(small), "-o", str(a), "--work-size", "300", "--subject", "auto"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "nothing stands out, so the whole photo is drawn" in err
+    assert main(["draw", str(small), "-o", str(b), "--work-size", "300"]) == 0
+    assert a.read_bytes() == b.read_bytes()
