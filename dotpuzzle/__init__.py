@@ -14,11 +14,6 @@ __version__ = "0.2.0"
 
 import os as _os
 
-# The parallel kernels' GNU OpenMP threads wait for work asleep rather than spinning (read
-# when numba first loads OpenMP, so set before any kernel runs; a value already set wins):
-# spinning threads burn a core between kernels, and on a busy machine made the edge stage
-# take 2.2 s of CPU instead of 1.4 s (docs/benchmarks.md, section 14). Same bytes.
-_os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 # onnxruntime's telemetry, on its import, writes a session id file (.ses) into TMPDIR and
 # would report to Microsoft where there is a network: dotpuzzle keeps nothing and says
 # nothing about its users (docs/web.md), so it is off unless the user set it

@@ -13,7 +13,7 @@ Rules (docs/architecture.md):
   the shared top-level modules; the shared modules import only each other;
 - ``puzzle/page.py`` and ``puzzle/book.py`` import nothing of ``image/``, even transitively;
 - ``params.py`` imports nothing of ``dotpuzzle``;
-- no function is longer than 80 lines from ``def`` to its end, numba kernels excepted.
+- no function is longer than 80 lines from ``def`` to its end.
 """
 from __future__ import annotations
 
@@ -30,7 +30,6 @@ FRONTS = ("cli", "web")                                         # only they impo
 PAGE_MODULES = (f"{ROOT}.puzzle.page", f"{ROOT}.puzzle.book")
 PARAMS_MAY_IMPORT: set[str] = set()                             # of ours: nothing
 MAX_LINES = 80
-NUMBA_DECORATORS = {"njit", "jit", "vectorize", "guvectorize"}
 
 
 # -- reading the package ------------------------------------------------------------------
@@ -265,34 +264,11 @@ def check_params(graph):
             for t, line, _ in edges if t not in PARAMS_MAY_IMPORT]
 
 
-def _numba_names(tree):
-    """The local names under which this module reaches numba and its kernel decorators."""
-    modules, decorators = set(), set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            modules |= {a.asname or a.name for a in node.names if a.name == "numba"}
-        elif isinstance(node, ast.ImportFrom) and node.module == "numba":
-            decorators |= {a.asname or a.name for a in node.names if a.name in NUMBA_DECORATORS}
-    return modules, decorators
-
-
-def _is_kernel(func, modules, decorators):
-    for d in func.decorator_list:
-        d = d.func if isinstance(d, ast.Call) else d
-        if isinstance(d, ast.Name) and d.id in decorators:
-            return True
-        if isinstance(d, ast.Attribute) and d.attr in NUMBA_DECORATORS \
-                and isinstance(d.value, ast.Name) and d.value.id in modules:
-            return True
-    return False
-
-
 def long_functions(sources, limit=MAX_LINES):
     """``[(module, qualified name, first line, lines)]`` of every function over ``limit``."""
     out = []
     for module, source in sources.items():
         tree = ast.parse(source, filename=module)
-        modules, decorators = _numba_names(tree)
 
         def visit(node, prefix):
             for child in ast.iter_child_nodes(node):
@@ -300,7 +276,7 @@ def long_functions(sources, limit=MAX_LINES):
                 if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef)):
                     name = f"{prefix}{child.name}"
                     lines = child.end_lineno - child.lineno + 1     # from `def`, decorators not
-                    if lines > limit and not _is_kernel(child, modules, decorators):
+                    if lines > limit:
                         out.append((module, name, child.lineno, lines))
                     name += "."
                 elif isinstance(child, ast.ClassDef):
@@ -385,9 +361,6 @@ CLEAN = {
     "dotpuzzle.cli.main": "def main():\n    from .. import api, __version__\n",
     "dotpuzzle.web": "",
     "dotpuzzle.web.app": "from ..cli.main import main\nfrom .. import api\n",
-    "dotpuzzle.image.fdog": "from numba import njit as jit_it\nimport numba as nb\n\n"
-                            "@jit_it(cache=True)\ndef k(x):\n" + "    x += 1\n" * 90 +
-                            "\n@nb.vectorize\ndef v(x):\n" + "    x += 1\n" * 90,
 }
 
 
@@ -421,7 +394,7 @@ BAD = {
              "dotpuzzle.puzzle.layout -> dotpuzzle.drawing.line -> dotpuzzle.image"),
     "params": (dict(dotpuzzle__params="from .errors import UsageError\n"),
                "dotpuzzle.params imports dotpuzzle.errors (line 1)"),
-    # 81 lines from def to end, the decorators not counted; numba kernels stay exempt
+    # 81 lines from def to end, the decorators not counted
     "lengths": (dict(dotpuzzle__walk__fleury="import functools\n@functools.cache\n@functools.wraps(f)"
                      "\ndef splice(x):\n" + "    x += 1\n" * 80),
                 "dotpuzzle.walk.fleury.splice (line 4) is 81 lines long"),

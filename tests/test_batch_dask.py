@@ -35,9 +35,9 @@ def folder(tmp_path_factory):
     return d
 
 
-def _numba_threads():
-    import numba
-    return numba.config.NUMBA_NUM_THREADS
+def _kernel_threads():
+    from dotpuzzle.image.rows import thread_count
+    return thread_count()
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +45,7 @@ def client():
     with cluster.connect("local", workers=2) as c:
         assert sorted(c.nthreads().values()) == [1, 1]
         if "NUMBA_NUM_THREADS" not in os.environ:           # one thread per worker, and
-            assert set(c.run(_numba_threads).values()) == {1}   # yet the pool's bytes
+            assert set(c.run(_kernel_threads).values()) == {1}   # yet the pool's bytes
         yield c
 
 

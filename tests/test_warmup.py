@@ -1,28 +1,12 @@
-"""The engine's kernels compiled ahead (dotpuzzle warmup) and the first run's notice."""
-import io
+"""``dotpuzzle warmup``: the engine run once on a made-up photo; nothing is compiled at run time."""
+import os
+import subprocess
+import sys
 
 import numpy as np
-from numba import njit
 
 from dotpuzzle import warmup
 from dotpuzzle.cli.main import main
-
-
-def _kernel(module):
-    def twice(x):
-        return 2 * x
-    twice.__module__ = module
-    return njit(twice)          # no cache: it compiles anew in every test process
-
-
-def test_the_notice_is_said_once_when_one_of_our_kernels_compiles():
-    out = io.StringIO()
-    warmup.announce_compiles(out)
-    other = _kernel("elsewhere")
-    assert other(1) == 2 and out.getvalue() == ""             # not one of ours: nothing
-    ours = _kernel("dotpuzzle.fake")
-    assert ours(3) == 6 and ours(1.5) == 3.0                  # two compiles, one notice
-    assert out.getvalue() == warmup.NOTICE + "\n"
 
 
 def test_the_made_up_photo_has_a_subject_to_find():
@@ -32,11 +16,28 @@ def test_the_made_up_photo_has_a_subject_to_find():
     assert len(np.unique(rgb.reshape(-1, 3), axis=0)) > 100  # a shaded ground, not flat
 
 
-def test_warmup_command_compiles_nothing_twice_and_writes_nothing(tmp_path, monkeypatch,
-                                                                  capsys):
+def test_warmup_makes_its_puzzles_and_writes_nothing(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     assert main(["warmup"]) == 0
-    assert main(["warmup"]) == 0
-    second = capsys.readouterr().out.strip().splitlines()[-1]
-    assert second.startswith("the kernels were compiled already"), second
+    out = capsys.readouterr()
+    line = out.out.strip()
+    assert line.startswith("nothing to compile: ") and out.err == "", out
+    made = int(line.split(" of ")[0].split()[-1])
+    assert made >= 3 and f"{made} of {len(warmup.RUNS)} puzzles" in line   # expert may refuse
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_first_run_compiles_nothing_and_says_nothing(tmp_path):
+    # a fresh install: numba's cache empty. No kernel is compiled at run time, so no notice on
+    # stderr, numba is never imported (it is no dependency) and its cache stays empty
+    code = ("import sys; from dotpuzzle.cli.main import main; "
+            "code = main(['make', sys.argv[1], '-o', 'p.pdf', '--work-size', '320', '-q']); "
+            "print(code, 'numba' in sys.modules)")
+    photo = os.path.join(os.path.dirname(__file__), "..", "samples", "chelsea.jpg")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"), PYTHONSAFEPATH="1")
+    r = subprocess.run([sys.executable, "-c", code, os.path.abspath(photo)], cwd=tmp_path,
+                       capture_output=True, text=True, env=env)
+    assert r.returncode == 0 and r.stdout.split() == ["0", "False"], r
+    # the photo's verdict may be a line of its own; no line speaks of compiling
+    assert "compil" not in r.stderr, r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["p.pdf"]

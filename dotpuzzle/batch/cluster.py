@@ -77,8 +77,9 @@ def _sigint_ignored():
 
 
 def worker_env() -> dict:
-    """The environment of a local cluster's workers: the engine's numba kernels on one thread
-    each, as the workers are one per core (unless ``NUMBA_NUM_THREADS`` is set already).
+    """The environment of a local cluster's workers: the engine's image kernels on one thread
+    each, as the workers are one per core (unless ``NUMBA_NUM_THREADS``, the name the kernels
+    kept from when they were numba's, is set already; image/rows.py).
 
     On 2 cores, 2 workers whose kernels each took a thread per core spent 3.2 s of CPU per
     puzzle (the threads spinning against each other), against 2.3 s on one thread each

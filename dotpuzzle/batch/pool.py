@@ -10,7 +10,6 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-import sys
 import tempfile
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -300,13 +299,12 @@ def counted(jobs, progress=None):
 
 
 def _pool_context():
-    """How to start workers: a fork (they inherit the modules loaded), unless this process
-    has run the engine's parallel kernels already: GNU OpenMP, numba's threads, does not
-    survive a fork, so the workers then come from a fork server."""
+    """How to start workers: the platform's default (a fork on Linux: they inherit the
+    modules loaded). The engine leaves no thread behind to break a fork: its kernels' threads
+    live for one call (image/rows.py) and the subject model's session runs on the caller's
+    (subject/model.py, THREADS), so a process that has run the engine forks too."""
     import multiprocessing
-    par = sys.modules.get("numba.np.ufunc.parallel")
-    started = par is not None and getattr(par, "_is_initialized", True)
-    return multiprocessing.get_context("forkserver" if started else None)
+    return multiprocessing.get_context(None)
 
 
 def run_jobs(jobs, outdir, jobs_n=None, force=False, progress=None, models=()):

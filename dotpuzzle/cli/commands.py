@@ -183,11 +183,11 @@ def cmd_serve(args):
 
 
 def cmd_warmup(args):
-    """``dotpuzzle warmup``: compile the engine's kernels now rather than on the first puzzle."""
-    from ..warmup import warm_up
-    compiled, seconds = warm_up()
-    if compiled:
-        print(f"compiled {compiled} kernels in {seconds:.1f} s: the next puzzles start at once")
-    else:
-        print(f"the kernels were compiled already ({seconds:.1f} s)")
+    """``dotpuzzle warmup``: the engine run once on a made-up photo, timed (nothing to compile:
+    the kernels are built with the package)."""
+    from ..warmup import RUNS, warm_up
+    model, engine, made = warm_up()
+    print("nothing to compile: the engine's kernels are built with the package; the subject "
+          f"model loaded in {model:.1f} s and {made} of {len(RUNS)} puzzles of a made-up photo "
+          f"took {engine:.1f} s")
     return 0

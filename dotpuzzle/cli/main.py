@@ -36,11 +36,9 @@ COMMANDS = {
               {"subject_model": dict(help="the model the page's puzzles find their subject "
                                           "with (default the shipped one; a known name is "
                                           "downloaded now, never by a request)")}),
-    "warmup": (commands.cmd_warmup, "compile the engine's kernels now, once after an install "
-               "(the first puzzle otherwise waits for them)", (), {}),
+    "warmup": (commands.cmd_warmup, "check the install: load the subject model and make "
+               "puzzles of a made-up photo, timed", (), {}),
 }
-# the commands that run the engine here: the first kernel's compile says so (warmup.NOTICE)
-ENGINE = ("edges", "draw", "make", "batch")
 
 # Two or three examples at the foot of each command's --help (run from the repository: its samples)
 EXAMPLES = {
@@ -107,9 +105,6 @@ def say(e: DotpuzzleError) -> str:
 def main(argv=None):
     try:
         args = build_parser().parse_args(argv)
-        if args.command in ENGINE:
-            from ..warmup import announce_compiles
-            announce_compiles()
         return COMMANDS[args.command][0](args)
     except DotpuzzleError as e:
         print(f"dotpuzzle: {say(e)}", file=sys.stderr)
@@ -129,7 +124,7 @@ def main(argv=None):
 def entry():
     code = main()
     # Every output is complete and renamed into place by now. Tearing the interpreter down
-    # (numba's and LLVM's objects, scipy's modules) would add 0.2-0.3 s to each command.
+    # (onnxruntime's session, scipy's modules) would add time to each command for nothing.
     try:
         sys.stdout.flush()
         sys.stderr.flush()
