@@ -1,4 +1,4 @@
-"""The label search's numba kernels against the straightforward numpy/Python computation they
+"""The label search's compiled kernels (_labels.pyx) against the straightforward numpy/Python computation they
 replaced: same overlaps, same allowed boxes, and the same moves from the same random numbers."""
 import math
 
