@@ -1,8 +1,10 @@
 """The image kernels' row bands over threads (dotpuzzle.image.rows)."""
+import os
+
 import numpy as np
 import pytest
 
-from dotpuzzle.image import bilateral, fdog, rows
+from dotpuzzle.image import bilateral, fdog, lab, rows
 
 
 def _marks(out, start, stop):
@@ -30,16 +32,17 @@ def test_an_error_in_a_thread_reaches_the_caller(monkeypatch):
 
 def test_same_bits_on_any_thread_count(monkeypatch):
     rng = np.random.default_rng(3)
-    planes = (rng.random((3, 61, 83)) * 255).astype(np.float32)
+    rgb = rng.random((61, 83, 3)).astype(np.float32)
     results = []
-    for threads in (1, 2, 3):
+    for threads in (1, 2, 3, 4):
         monkeypatch.setattr(rows, "thread_count", lambda: threads)
+        planes = lab.rgb_to_lab_planes(rgb, 2.55)
         f = bilateral.bilateral_planar(planes, 3.0, 20.0, 2)
         lightness = f[0] / 2.55
         tx, ty = fdog.edge_tangent_flow(lightness)
         h = [fdog.fdog_response(lightness, tx, ty, sampling=s, flow_sampling=fs)
              for s in ("bilinear", "nearest") for fs in ("nearest", "subpixel", "bilinear")]
-        results.append([f, tx, ty, *h])
+        results.append([planes, f, tx, ty, *h])
     for other in results[1:]:
         for a, b in zip(results[0], other):
             assert a.tobytes() == b.tobytes()
@@ -54,7 +57,6 @@ def test_the_avx2_build_gives_the_bits_of_the_baseline_build(monkeypatch):
                    for m in ("lab", "bilateral", "fdog")] for v in ("", "_avx2")]
     except ImportError:
         pytest.skip("no AVX2 build here (not x86-64)")
-    from dotpuzzle.image import lab
     rng = np.random.default_rng(5)
     rgb = rng.random((37, 70, 3)).astype(np.float32)
     results = []
@@ -71,3 +73,10 @@ def test_the_avx2_build_gives_the_bits_of_the_baseline_build(monkeypatch):
     assert builds[0][1] is not builds[1][1]
     for a, b in zip(*results):
         assert a.tobytes() == b.tobytes()
+
+
+def test_the_thread_count_is_numba_num_threads_when_set(monkeypatch):
+    monkeypatch.setenv("NUMBA_NUM_THREADS", "3")
+    assert rows.thread_count() == 3
+    monkeypatch.delenv("NUMBA_NUM_THREADS")
+    assert rows.thread_count() == len(os.sched_getaffinity(0))
