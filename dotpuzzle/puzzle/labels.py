@@ -165,6 +165,12 @@ def _merging(a, b, slack=0.0):
         & (gap < MERGE_GAP * hmin + slack)
 
 
+def reads_as_one(a, b, slack=0.0):
+    """Whether numbers in boxes ``a`` and ``b`` (broadcast, (..., 4)) read as one number
+    (the contract's rule at ``slack=0``, stricter for a larger ``slack``)."""
+    return _merging(a, b, slack)
+
+
 def merged_pairs(boxes, slack=0.0):
     """The pairs (a, b), a < b, of labels ``boxes`` (K, 4) that read as one number.
 

@@ -17,9 +17,10 @@ from ..drawing.curves import flatten
 from .chords import (chord_deviation, drop_offenders, optimal_dots, refill_dots, spread_dots,
                      trim_dots)
 from .dots import place_dots
+from .room import add_dots
 from ..errors import UsageError
 from ..drawing.fonts import BOLD, REGULAR, register_fonts
-from .labels import merged_pairs, misattached, place_labels
+from .labels import dot_radii, merged_pairs, misattached, place_labels
 from ..drawing.line import Line
 from ..polyline import arclength, resample
 from .template import DIFFICULTY_DOTS, PAGES_MM, Template
@@ -434,7 +435,8 @@ def _shape_dots(path, k, line: Line, to_page, g: _Geometry, lift: bool):
     (:data:`MORE_ROUNDS` times at most), and the rest go where the chords stray furthest.
 
     Returns the puzzle's line (jumps straight), that line resampled with the dots among its
-    points, the dots' indices into it, and which dots a jump reaches (marked when ``lift``).
+    points, the dots' indices into it, which dots a jump reaches (marked when ``lift``), and
+    which of the resampled line's points lie inside a jump (no dot may go there).
     """
     path, spans = _straight_jumps(path, line, to_page, g.min_gap, 2 * g.marker + g.radius + 0.5)
     forced = sorted({i for span in spans for i in span})
@@ -443,18 +445,18 @@ def _shape_dots(path, k, line: Line, to_page, g: _Geometry, lift: bool):
     best = None
     for _ in range(MORE_ROUNDS + 1):
         took, gap, at = _optimal_at(path, ask, spans, forced, g)
-        q, idx, tags = _parted(path, dense, at, spans, gap, g, want)
+        q, idx, tags, bare = _parted(path, dense, at, spans, gap, g, want)
         if len(idx) > want:                  # more asked than went: the least needed go
             idx, tags = trim_dots(q, idx, want, g.clear, tags)
         if best is not None and len(idx) <= len(best[1]):
             break                            # asking more crowded the two runs more
-        best = (q, idx, tags)
+        best = (q, idx, tags, bare)
         if len(idx) >= want or took < ask:   # all there, or the line carries no more
             break
         ask += want - len(idx)
-    q, idx, tags = best
+    q, idx, tags, bare = best
     jump = (tags > 0) if lift else np.zeros(len(idx), bool)
-    return path, q, idx, jump
+    return path, q, idx, jump, bare
 
 
 #: Rounds of more dots asked of the programme where dots of two passes had to go
@@ -489,7 +491,8 @@ def _parted(path, dense, at, spans, gap, g: _Geometry, want):
     """The dots at arc positions ``at`` on ``path`` (``dense``: its resampling and arc
     positions) put among the line's points, spread apart, the dots that cannot be parted
     dropped, and dots added up to ``want`` where there is room. Returns the line with the
-    dots among its points, the dots' indices into it and their jump tags."""
+    dots among its points, the dots' indices into it, their jump tags and which of the line's
+    points lie inside a jump."""
     q, s = dense
     marks = np.unique(np.concatenate([s, at]))
     q = np.column_stack([np.interp(marks, s, q[:, 0]), np.interp(marks, s, q[:, 1])])
@@ -503,7 +506,10 @@ def _parted(path, dense, at, spans, gap, g: _Geometry, want):
     idx, tags = spread_dots(q, idx, spread, g.clear, tags)
     idx, tags = drop_offenders(q, idx, _least_gap(g), tags)
     idx, tags = refill_dots(q, idx, want, spread, g.clear, tags)
-    return q, idx, tags
+    bare = np.zeros(len(q), bool)
+    for a, b in spans:
+        bare |= (marks > s_path[a]) & (marks < s_path[b])
+    return q, idx, tags, bare
 
 
 def _straight_jumps(path, line: Line, to_page, shortest, loop_gap):
@@ -614,7 +620,7 @@ def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, 
                                                   shaped[3])
         unplaced = int((~placed).sum())
         if unplaced == 0 and bad <= 0.02 * len(idx):
-            return _better(best, (*shaped, boxes, placed, fpt, bad))
+            return _better(best, (*shaped[:4], boxes, placed, fpt, bad))
         floor = len(idx) <= fewest
         anew += floor
         last = len(idx) >= before or anew > ANEW_ROUNDS
@@ -625,6 +631,8 @@ def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, 
             # round's fewer dots placed anew are better placed but fewer, so the best of both
             dropped = _dropping_unplaced(q, idx, shaped[3], boxes, placed, bad, lay, g, seed,
                                          printed, fpt)
+            if len(dropped[0]) < fewest:
+                dropped = _refilled(q, dropped, shaped[4], fewest, lay, g, printed, fpt)
             kept = len(dropped[0])
             # over the floor, only a clear drop is worth keeping: fewer dots placed anew
             # will be clearer
@@ -662,7 +670,10 @@ def _better(best, puzzle, keyed=False):
 def _dropping_unplaced(q, idx, jump, boxes, placed, bad, lay, g: _Geometry, seed, printed,
                        fpt, rounds=6):
     """The dots whose numbers found no room dropped (:func:`drop_dots`, the order kept
-    unambiguous) and the numbers placed again at ``fpt``, until every number has room."""
+    unambiguous) and the numbers placed again at ``fpt``, until every number has room.
+    Returns the dots, their marks, the numbers' boxes, which are placed, how many are unplaced
+    or on the line, and which are on the line."""
+    on_line = np.zeros(len(idx), bool) if bad == 0 else None
     for _ in range(rounds):
         inner = np.zeros(len(idx), bool)
         inner[1:-1] = True
@@ -678,7 +689,24 @@ def _dropping_unplaced(q, idx, jump, boxes, placed, bad, lay, g: _Geometry, seed
         boxes, placed, on_line = _numbers(q, idx, _label_sizes(len(idx), fpt), lay, g,
                                           printed, seed)
         bad = int((~placed).sum()) + int((on_line & placed).sum())
-    return idx, jump, boxes, placed, bad
+    return idx, jump, boxes, placed, bad, on_line
+
+
+def _refilled(q, dropped, bare, want, lay, g: _Geometry, printed, fpt):
+    """:func:`_dropping_unplaced`'s puzzle with dots added, up to ``want``, where the line has
+    room for them and their numbers (:func:`.room.add_dots`; none inside a jump, ``bare``),
+    the numbers placed kept: the dots a crowded stretch lost go where the line runs alone."""
+    idx, jump, boxes, placed, bad, on_line = dropped
+    if not placed.all():
+        return dropped
+    known = on_line is not None
+    idx, boxes, placed, jump, on_line = add_dots(
+        q, idx, boxes, placed, want, lambda n: _label_sizes(n, fpt), g.radius,
+        lambda n: dot_radii(n, g.radius, {0: g.marker, n - 1: g.marker}), lay.picture, printed,
+        _least_gap(g), g.marker + g.radius + DOT_GAP_MM, g.clear, bare, jump, on_line)
+    if known:
+        bad = int((~placed).sum()) + int((on_line & placed).sum())
+    return idx, jump, boxes, placed, bad, on_line if known else None
 
 
 def _numbers(q, idx, sizes, lay, g: _Geometry, printed, seed, unread=False):
