@@ -17,6 +17,8 @@ is taken back.
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ..polyline import arclength
@@ -39,27 +41,42 @@ DISPLACING = 12
 NEAR_MM = 15.0
 
 
+@functools.lru_cache(maxsize=64)
+def _offsets(w, h, radius, close_radius):
+    """The candidate boxes of a number ``w`` x ``h`` mm around a dot at the origin (the
+    labels' rings, then their close places about a dot drawn ``close_radius``), and their
+    base costs: the same for every dot of one size."""
+    origin, size = np.zeros((1, 2)), np.array([[w, h]])
+    ring, base = candidate_boxes(origin, size, radius)
+    near, extra = close_boxes(origin, size, close_radius)
+    return np.concatenate([ring[0], near[0]]), np.concatenate([base, extra])
+
+
 def _places(j, xy, sizes, radius, radii, boxes, placed, area, line_cover):
     """Dot ``j``'s candidate places (:func:`.labels.candidate_boxes`,
     :func:`.labels.close_boxes`) and their costs; which keep every rule but the other numbers
     (inside ``area``, off every dot, nearer their own than any other, off the line); and per
     place, which of the placed numbers ``others`` it overlaps or reads as one with."""
-    p, sz = xy[j:j + 1], sizes[j:j + 1]
-    ring, base = candidate_boxes(p, sz, radius)
-    near, extra = close_boxes(p, sz, radii[j] - 0.25)
-    cand = np.concatenate([ring[0], near[0]])
-    cost = np.concatenate([base, extra])
+    p = xy[j]
+    offsets, cost = _offsets(*map(float, sizes[j]), float(radius), float(radii[j] - 0.25))
+    cand = offsets + np.r_[p, p]
     x0, y0, x1, y1 = area
     ok = (cand[:, 0] >= x0) & (cand[:, 1] >= y0) & (cand[:, 2] <= x1) & (cand[:, 3] <= y1)
     own = box_distance(cand, np.broadcast_to(p, (len(cand), 2)))
     ok &= own >= radii[j]
-    dots = np.delete(np.arange(len(xy)), j)
+    # a box lies within ``reach`` of its dot; a dot under it or nearer it than its own, and
+    # a number beside it, within twice that
+    reach = float(np.abs(offsets).max()) * 1.5
+    near = np.hypot(*(xy - p).T) < 2 * reach + float(radii.max())
+    near[j] = False
+    dots = np.flatnonzero(near)
     if len(dots):
         d = box_distance(cand[:, None, :], xy[dots][None])
         ok &= ~(d < radii[dots][None]).any(axis=1)
         ok &= ~(d < own[:, None] - MISATTACH_MM + READ_SLACK_MM).any(axis=1)
     ok &= line_cover(cand) == 0
-    others = np.flatnonzero(placed)
+    centre = 0.5 * (boxes[:, :2] + boxes[:, 2:])
+    others = np.flatnonzero(placed & (np.hypot(*(centre - p).T) < 2 * reach))
     others = others[others != j]
     o, c = boxes[others][None], cand[:, None, :]
     block = (c[..., 0] < o[..., 2]) & (o[..., 0] < c[..., 2]) \
