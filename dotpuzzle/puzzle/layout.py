@@ -17,7 +17,7 @@ from ..drawing.curves import flatten
 from .chords import (chord_deviation, drop_offenders, optimal_dots, refill_dots, spread_dots,
                      trim_dots)
 from .dots import place_dots
-from .room import add_dots
+from .room import add_dots, clear_numbers, renumbered
 from ..errors import UsageError
 from ..drawing.fonts import BOLD, REGULAR, register_fonts
 from .labels import dot_radii, merged_pairs, misattached, place_labels
@@ -616,8 +616,8 @@ def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, 
         with t("labels"):
             # numbers keep off the given details as off the line
             printed = np.vstack([q] + [resample(d, 0.25)[0] for d in details_mm])
-            boxes, placed, fpt, bad = _fit_labels(q, idx, lay, g, template, seed, printed, fpt,
-                                                  shaped[3])
+            boxes, placed, fpt, bad, on_line = _fit_labels(q, idx, lay, g, template, seed,
+                                                           printed, fpt, shaped[3])
         unplaced = int((~placed).sum())
         if unplaced == 0 and bad <= 0.02 * len(idx):
             return _better(best, (*shaped[:4], boxes, placed, fpt, bad))
@@ -629,8 +629,8 @@ def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, 
             # another); kept at once, clear and faithful, unless that took many others along
             # or left fewer than the range's least. A drop keeps the dots that fit; the next
             # round's fewer dots placed anew are better placed but fewer, so the best of both
-            dropped = _dropping_unplaced(q, idx, shaped[3], boxes, placed, bad, lay, g, seed,
-                                         printed, fpt)
+            dropped = _dropping_unplaced(q, idx, shaped[3], boxes, placed, on_line, lay, g,
+                                         seed, printed, fpt)
             if len(dropped[0]) < fewest:
                 dropped = _refilled(q, dropped, shaped[4], fewest, lay, g, printed, fpt)
             kept = len(dropped[0])
@@ -667,13 +667,13 @@ def _better(best, puzzle, keyed=False):
     return pair if keyed else pair[1]
 
 
-def _dropping_unplaced(q, idx, jump, boxes, placed, bad, lay, g: _Geometry, seed, printed,
-                       fpt, rounds=6):
+def _dropping_unplaced(q, idx, jump, boxes, placed, on_line, lay, g: _Geometry, seed,
+                       printed, fpt, rounds=6):
     """The dots whose numbers found no room dropped (:func:`drop_dots`, the order kept
     unambiguous) and the numbers placed again at ``fpt``, until every number has room.
     Returns the dots, their marks, the numbers' boxes, which are placed, how many are unplaced
     or on the line, and which are on the line."""
-    on_line = np.zeros(len(idx), bool) if bad == 0 else None
+    bad = int((~placed).sum()) + int((on_line & placed).sum())
     for _ in range(rounds):
         inner = np.zeros(len(idx), bool)
         inner[1:-1] = True
@@ -699,14 +699,36 @@ def _refilled(q, dropped, bare, want, lay, g: _Geometry, printed, fpt):
     idx, jump, boxes, placed, bad, on_line = dropped
     if not placed.all():
         return dropped
-    known = on_line is not None
+    n = len(idx)
+    boxes, placed, on_line = clear_numbers(
+        q[idx], boxes, placed, on_line, _label_sizes(n, fpt), g.radius,
+        dot_radii(n, g.radius, {0: g.marker, n - 1: g.marker}), lay.picture, printed)
+    if on_line.sum() > 0.02 * n:
+        idx, jump, boxes, placed, on_line = _off_line(q, idx, jump, boxes, placed, on_line, lay,
+                                                      g, printed, fpt)
     idx, boxes, placed, jump, on_line = add_dots(
         q, idx, boxes, placed, want, lambda n: _label_sizes(n, fpt), g.radius,
         lambda n: dot_radii(n, g.radius, {0: g.marker, n - 1: g.marker}), lay.picture, printed,
         _least_gap(g), g.marker + g.radius + DOT_GAP_MM, g.clear, bare, jump, on_line)
-    if known:
-        bad = int((~placed).sum()) + int((on_line & placed).sum())
-    return idx, jump, boxes, placed, bad, on_line if known else None
+    bad = int((~placed).sum()) + int((on_line & placed).sum())
+    return idx, jump, boxes, placed, bad, on_line
+
+
+def _off_line(q, idx, jump, boxes, placed, on_line, lay, g: _Geometry, printed, fpt):
+    """The dots whose numbers lie on the line dropped (:func:`drop_dots`; not the ends nor a
+    marked jump's two), the other numbers kept where they are, those that changed width
+    placed again (:func:`.room.renumbered`)."""
+    inner = np.zeros(len(idx), bool)
+    inner[1:-1] = True
+    inner &= ~jump & ~np.append(jump[1:], False)
+    kept = drop_dots(q, idx, np.flatnonzero(on_line & inner), g.clear)
+    keep = np.isin(idx, kept)
+    n = len(kept)
+    boxes, placed, on_line = renumbered(
+        q[kept], boxes[keep], placed[keep], on_line[keep], _label_sizes(len(idx), fpt)[keep],
+        _label_sizes(n, fpt), g.radius, dot_radii(n, g.radius, {0: g.marker, n - 1: g.marker}),
+        lay.picture, printed)
+    return kept, jump[keep], boxes, placed, on_line
 
 
 def _numbers(q, idx, sizes, lay, g: _Geometry, printed, seed, unread=False):
@@ -737,8 +759,8 @@ def _fit_labels(q, idx, lay, g: _Geometry, template: Template, seed, printed=Non
     (or on the ``printed`` points, default the line ``q``); or until the only ones unplaced
     are a few (:data:`UNREAD_SHARE`) that find no place reading as their own, whose dots can
     go (not the ends, nor the ``fixed`` ones: marked jumps, and so the dots before them).
-    Returns the boxes, which were placed, the size and how many numbers are unplaced or on
-    the line."""
+    Returns the boxes, which were placed, the size, how many numbers are unplaced or on
+    the line, and which are on the line."""
     fpt = template.label_font_pt if start_pt is None else start_pt
     printed = q if printed is None else printed
     x0, y0, x1, y1 = lay.picture
@@ -755,15 +777,15 @@ def _fit_labels(q, idx, lay, g: _Geometry, template: Template, seed, printed=Non
         boxes, placed, on_line, unread = _numbers(q, idx, sizes, lay, g, printed, seed, True)
         bad = int((~placed).sum()) + int((on_line & placed).sum())
         if best is None or bad < best[0]:
-            best = (bad, boxes, placed, fpt)
+            best = (bad, boxes, placed, fpt, on_line)
         clear = on_line.sum() <= 0.02 * len(idx)
         if (~placed).sum() == 0 and clear or fpt <= MIN_LABEL_PT:
             break
         if clear and np.array_equal(~placed, unread) and not (unread & keep).any() \
                 and 0 < unread.sum() <= UNREAD_SHARE * len(idx):
-            return boxes, placed, fpt, bad
+            return boxes, placed, fpt, bad, on_line
         fpt = max(MIN_LABEL_PT, round(fpt * 0.85, 2))
-    return best[1], best[2], best[3], best[0]
+    return best[1], best[2], best[3], best[0], best[4]
 
 
 def _labels_dropping(q, idx, lay, g: _Geometry, seed):

@@ -321,3 +321,35 @@ def _split(q, s, idx, boxes, placed, i, sizes_of, radius, radii_of, area, cover,
         else:
             return np.insert(idx, i + 1, c), new_boxes, new_placed, again
     return None
+
+
+def clear_numbers(xy, boxes, placed, on_line, sizes, radius, radii, area, printed):
+    """The numbers on the line placed again, one by one, where they are free of it and of
+    every rule (:func:`place_number`; so may two others be); those that find no such place
+    stay. Returns the boxes, which are placed and which lie on the line."""
+    boxes, placed, on_line = (np.array(a) for a in (boxes, placed, on_line))
+    cover = covering(printed, area)
+    for j in np.flatnonzero(on_line & placed):
+        free = placed.copy()
+        free[j] = False
+        done = place_number(j, xy, sizes, radius, radii, boxes, free, area, cover)
+        if done is not None:
+            boxes, placed = done[:2]
+            on_line &= ~done[2]
+    return boxes, placed, on_line
+
+
+def renumbered(xy, boxes, placed, on_line, old, sizes, radius, radii, area, printed):
+    """The numbers placed again whose size changed (``old`` to ``sizes``, per dot) once dots
+    went and the rest were numbered anew (100 to 99, the boxed last): each where it is free
+    (:func:`place_number`), else left unplaced. Returns the boxes, which are placed and which
+    lie on the line."""
+    boxes, placed, on_line = (np.array(a) for a in (boxes, placed, on_line))
+    cover = covering(printed, area)
+    for j in np.flatnonzero(np.any(old != sizes, axis=1) & placed):
+        placed[j] = False
+        done = place_number(j, xy, sizes, radius, radii, boxes, placed, area, cover)
+        if done is not None:
+            boxes, placed = done[:2]
+            on_line &= ~done[2]
+    return boxes, placed, on_line
