@@ -226,18 +226,23 @@ def test_more_jumps_than_dots_can_end_is_a_usage_error_and_no_fallback_breaks_on
     assert e.value.param == "dots" and "jumps" in str(e.value)
 
 
-@pytest.mark.xfail(strict=True, reason="a known miss (2026-12-24, issue 23): with every number "
-                   "readable (at most 1% misread from 300 dots on) chelsea's expert keeps 299 "
-                   "dots of the whole photo and 248 of its subject on the adult page, under "
-                   "the range's 300; strict, so that the day it holds, this says so")
 def test_chelsea_at_expert_on_the_adult_page_keeps_the_range():
+    # every number reads as its own (from 300 dots on, 1% may misread), and the dots whose
+    # numbers found no room, dropped, are put back where the line has room (puzzle/room.py):
+    # it was 299 dots of the whole photo and 248 of its subject, under the range's 300
     from conftest import SAMPLES
     # drawn jumps: a group of contours grown for short jumps (subject/group.py) has fewer
     _, pz = make(SAMPLES / "chelsea.jpg", difficulty="expert", template="adult", subject="all")
-    assert pz.n_dots >= 300
+    assert 300 <= pz.n_dots <= 450
+    # its numbers clear of the line too (55 of 299 were on it)
+    assert pz.stats["labels_unclear"] <= 0.02 * pz.n_dots
+    check = check_puzzle(pz)
+    assert check["labels_misattached"] <= 3 and check["labels_merged"] <= 3
     # auto's subject is small for expert; it keeps its puzzle (this was an internal error
-    # while the whole photo tried in its place could not be laid out), in the range: at 324
-    # dots two numbers find no room, and their dots go (318 kept) rather than 300 placed anew
+    # while the whole photo tried in its place could not be laid out), in the range
     _, pz = make(SAMPLES / "chelsea.jpg", difficulty="expert", template="adult")
     assert not pz.subject["fallback"] and 300 <= pz.n_dots <= 450
     assert pz.stats["labels_unclear"] <= 0.02 * pz.n_dots
+    check = check_puzzle(pz)
+    assert check["labels_misattached"] <= 3 and check["labels_merged"] <= 3
+    assert check["label_label_overlaps"] == 0 and check["label_dot_overlaps"] == 0
