@@ -3,7 +3,9 @@
 A subject's box (:func:`printed_box`), or the whole photo's line with the photo's frame kept
 on the page, is scaled to fill the page's picture area, dots are placed along the line
 (:mod:`.dots`), their numbers placed around them (:mod:`.labels`); a dot whose number finds no
-free place is dropped and the numbers placed again. Everything is in page millimetres from the top-left.
+free place is dropped and the numbers placed again, and where that leaves fewer dots than the
+difficulty's least, dots are put back where the line has room for them and their numbers
+(:mod:`.room`). Everything is in page millimetres from the top-left.
 """
 from __future__ import annotations
 
@@ -594,10 +596,11 @@ def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, 
     do not fit even at the smallest type, fewer dots (as many fewer as numbers failed, down to
     ``fewest``) and the numbers placed again, starting at that smallest size. Where that
     leaves at least ``fewest`` (and always at ``fewest``, or under it on a line too short for
-    it) the dots whose numbers find no room go; if that takes many others with it, fewer dots
-    are also placed anew (:data:`ANEW_ROUNDS` times at most at ``fewest`` or under), and the
-    puzzle with clear numbers and the most dots is kept. ``first``: the first round's dots,
-    if already shaped."""
+    it) the dots whose numbers find no room go, and where that leaves fewer than ``fewest``,
+    dots are put back where the line has room (:func:`_refilled`); if that takes many others
+    with it, fewer dots are also placed anew (:data:`ANEW_ROUNDS` times at most at
+    ``fewest`` or under), and the puzzle with clear numbers and the most dots is kept.
+    ``first``: the first round's dots, if already shaped."""
     fpt = template.label_font_pt
     before = math.inf                # dots of the previous round: a round must take fewer
     anew = 0                         # rounds at or under the floor
@@ -693,9 +696,13 @@ def _dropping_unplaced(q, idx, jump, boxes, placed, on_line, lay, g: _Geometry, 
 
 
 def _refilled(q, dropped, bare, want, lay, g: _Geometry, printed, fpt):
-    """:func:`_dropping_unplaced`'s puzzle with dots added, up to ``want``, where the line has
-    room for them and their numbers (:func:`.room.add_dots`; none inside a jump, ``bare``),
-    the numbers placed kept: the dots a crowded stretch lost go where the line runs alone."""
+    """:func:`_dropping_unplaced`'s puzzle, fewer than ``want`` dots, with dots added up to
+    ``want`` where the line has room for them and their numbers (:func:`.room.add_dots`; none
+    inside a jump, ``bare``), the numbers placed kept: the dots a crowded stretch lost go
+    where the line runs alone. First the numbers on the line are placed again off it where
+    they can be (:func:`.room.clear_numbers`), and if more than 2% still lie on it, their
+    dots go too (:func:`_off_line`), to be put back with the others: the puzzle's numbers
+    are then clear."""
     idx, jump, boxes, placed, bad, on_line = dropped
     if not placed.all():
         return dropped
