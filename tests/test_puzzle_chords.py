@@ -286,18 +286,18 @@ def test_dots_shrink_where_two_runs_of_the_line_are_too_close_for_them():
     back = np.column_stack([np.linspace(60, 0, 241), np.full(241, 1.6)])
     hairpin = np.vstack([out, back[1:]])
     line, same = SimpleNamespace(jumps=()), (lambda xy: xy)
-    small, (_, q, idx, _) = _sized(hairpin, 40, line, same, g, tpl, False)
+    small, (_, q, idx, _, _) = _sized(hairpin, 40, line, same, g, tpl, False)
     assert MIN_DOT_RADIUS_MM <= small.radius < g.radius and len(idx) == 40
     xy = q[idx]
     d = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1))
     assert d[np.triu_indices(len(xy), 1)].min() >= 2 * small.radius + DOT_GAP_MM
     straight = np.column_stack([np.linspace(0, 120, 481), np.zeros(481)])
-    kept, (_, _, idx, _) = _sized(straight, 40, line, same, g, tpl, False)
+    kept, (_, _, idx, _, _) = _sized(straight, 40, line, same, g, tpl, False)
     assert kept == g and len(idx) == 40
     # the hairpin with a free tail of 100 mm: the dots its two runs cannot carry go on the
     # tail, at the template's size
     tail = np.column_stack([np.zeros(400), np.linspace(1.85, 101.6, 400)])
-    kept, (_, q, idx, _) = _sized(np.vstack([hairpin, tail]), 60, line, same, g, tpl, False)
+    kept, (_, q, idx, _, _) = _sized(np.vstack([hairpin, tail]), 60, line, same, g, tpl, False)
     assert kept == g and len(idx) == 60
     xy = q[idx]
     d = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1))
