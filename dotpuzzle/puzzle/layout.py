@@ -9,6 +9,7 @@ difficulty's least, dots are put back where the line has room for them and their
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -713,8 +714,10 @@ def _refilled(q, dropped, bare, want, lay, g: _Geometry, printed, fpt):
     if on_line.sum() > 0.02 * n:
         idx, jump, boxes, placed, on_line = _off_line(q, idx, jump, boxes, placed, on_line, lay,
                                                       g, printed, fpt)
+    # the sizes of n numbers, asked again and again as dots are added
+    sizes_of = functools.lru_cache(maxsize=8)(lambda n: _label_sizes(n, fpt))
     idx, boxes, placed, jump, on_line = add_dots(
-        q, idx, boxes, placed, want, lambda n: _label_sizes(n, fpt), g.radius,
+        q, idx, boxes, placed, want, sizes_of, g.radius,
         lambda n: dot_radii(n, g.radius, {0: g.marker, n - 1: g.marker}), lay.picture, printed,
         _least_gap(g), g.marker + g.radius + DOT_GAP_MM, g.clear, bare, jump, on_line)
     bad = int((~placed).sum()) + int((on_line & placed).sum())
