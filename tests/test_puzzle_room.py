@@ -137,3 +137,20 @@ def test_dots_added_beside_a_tight_zigzag_keep_every_rule():
         MARKER + R + 0.502, CLEAR, None, None, on_line)
     assert len(idx) < len(new) < len(idx) + 40          # some room, not for forty
     _assert_reads(q, new, boxes, placed, on_line)
+
+
+def test_a_number_on_the_line_is_placed_again_off_it():
+    q, _ = resample(np.array([(10.0, 40.0), (150.0, 40.0)]), 0.25)
+    idx = np.r_[np.arange(0, len(q) - 20, 40), len(q) - 1]
+    boxes, placed, on_line = _puzzle(q, idx)
+    assert placed.all() and not on_line.any()
+    n = len(idx)
+    w, h = _sizes(n)[5]
+    x, y = q[idx[5]]
+    boxes[5] = (x + 0.8, y - h / 2, x + 0.8 + w, y + h / 2)      # across the line, beside it
+    on_line[5] = True
+    assert line_cover(boxes[5:6], q, 0.25)[0] > 0
+    boxes, placed, on_line = room.clear_numbers(q[idx], boxes, placed, on_line, _sizes(n), R,
+                                                _radii(n), AREA, q)
+    assert not on_line.any()
+    _assert_reads(q, idx, boxes, placed, on_line)
