@@ -9,11 +9,15 @@ another dot than 2 r + 0.5 mm, never on or near a chord it is not on) and where 
 a place that overlaps no other number nor dot, covers no line, lies nearer its own dot than any
 other and reads as one with no number beside it (:mod:`.labels`' rules). The numbers already
 placed stay where they are; a number whose width changes as the dots are numbered anew (99 to
-100, the boxed last) is placed again beside its dot, and where it finds no place the dot added
-is taken back.
+100, the boxed last), or that a new dot stands on or comes nearer than its own, is placed again
+beside its dot, and where it finds no place the dot added is taken back. A number with no free
+place may take one that one or two others hold, if they then find free places
+(:func:`place_number`).
 
 :func:`add_dots` runs these steps: the stretches in order (:func:`_stretches`), a spot's dot rules
-(:func:`_dot_fits`), a number's free place (:func:`free_box`).
+(:func:`_dot_fits`), a number's free place (:func:`free_box`, :func:`place_number`).
+:func:`clear_numbers` places the numbers that lie on the line again off it, and
+:func:`renumbered` the numbers whose width changed once dots went.
 """
 from __future__ import annotations
 
