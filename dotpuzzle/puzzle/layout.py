@@ -3,10 +3,13 @@
 A subject's box (:func:`printed_box`), or the whole photo's line with the photo's frame kept
 on the page, is scaled to fill the page's picture area, dots are placed along the line
 (:mod:`.dots`), their numbers placed around them (:mod:`.labels`); a dot whose number finds no
-free place is dropped and the numbers placed again. Everything is in page millimetres from the top-left.
+free place is dropped and the numbers placed again, and where that leaves fewer dots than the
+difficulty's least, dots are put back where the line has room for them and their numbers
+(:mod:`.room`). Everything is in page millimetres from the top-left.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -17,9 +20,10 @@ from ..drawing.curves import flatten
 from .chords import (chord_deviation, drop_offenders, optimal_dots, refill_dots, spread_dots,
                      trim_dots)
 from .dots import place_dots
+from .room import add_dots, clear_numbers, renumbered
 from ..errors import UsageError
 from ..drawing.fonts import BOLD, REGULAR, register_fonts
-from .labels import merged_pairs, misattached, place_labels
+from .labels import dot_radii, merged_pairs, misattached, place_labels
 from ..drawing.line import Line
 from ..polyline import arclength, resample
 from .template import DIFFICULTY_DOTS, PAGES_MM, Template
@@ -434,7 +438,8 @@ def _shape_dots(path, k, line: Line, to_page, g: _Geometry, lift: bool):
     (:data:`MORE_ROUNDS` times at most), and the rest go where the chords stray furthest.
 
     Returns the puzzle's line (jumps straight), that line resampled with the dots among its
-    points, the dots' indices into it, and which dots a jump reaches (marked when ``lift``).
+    points, the dots' indices into it, which dots a jump reaches (marked when ``lift``), and
+    which of the resampled line's points lie inside a jump (no dot may go there).
     """
     path, spans = _straight_jumps(path, line, to_page, g.min_gap, 2 * g.marker + g.radius + 0.5)
     forced = sorted({i for span in spans for i in span})
@@ -443,18 +448,18 @@ def _shape_dots(path, k, line: Line, to_page, g: _Geometry, lift: bool):
     best = None
     for _ in range(MORE_ROUNDS + 1):
         took, gap, at = _optimal_at(path, ask, spans, forced, g)
-        q, idx, tags = _parted(path, dense, at, spans, gap, g, want)
+        q, idx, tags, bare = _parted(path, dense, at, spans, gap, g, want)
         if len(idx) > want:                  # more asked than went: the least needed go
             idx, tags = trim_dots(q, idx, want, g.clear, tags)
         if best is not None and len(idx) <= len(best[1]):
             break                            # asking more crowded the two runs more
-        best = (q, idx, tags)
+        best = (q, idx, tags, bare)
         if len(idx) >= want or took < ask:   # all there, or the line carries no more
             break
         ask += want - len(idx)
-    q, idx, tags = best
+    q, idx, tags, bare = best
     jump = (tags > 0) if lift else np.zeros(len(idx), bool)
-    return path, q, idx, jump
+    return path, q, idx, jump, bare
 
 
 #: Rounds of more dots asked of the programme where dots of two passes had to go
@@ -489,7 +494,8 @@ def _parted(path, dense, at, spans, gap, g: _Geometry, want):
     """The dots at arc positions ``at`` on ``path`` (``dense``: its resampling and arc
     positions) put among the line's points, spread apart, the dots that cannot be parted
     dropped, and dots added up to ``want`` where there is room. Returns the line with the
-    dots among its points, the dots' indices into it and their jump tags."""
+    dots among its points, the dots' indices into it, their jump tags and which of the line's
+    points lie inside a jump."""
     q, s = dense
     marks = np.unique(np.concatenate([s, at]))
     q = np.column_stack([np.interp(marks, s, q[:, 0]), np.interp(marks, s, q[:, 1])])
@@ -503,7 +509,10 @@ def _parted(path, dense, at, spans, gap, g: _Geometry, want):
     idx, tags = spread_dots(q, idx, spread, g.clear, tags)
     idx, tags = drop_offenders(q, idx, _least_gap(g), tags)
     idx, tags = refill_dots(q, idx, want, spread, g.clear, tags)
-    return q, idx, tags
+    bare = np.zeros(len(q), bool)
+    for a, b in spans:
+        bare |= (marks > s_path[a]) & (marks < s_path[b])
+    return q, idx, tags, bare
 
 
 def _straight_jumps(path, line: Line, to_page, shortest, loop_gap):
@@ -588,10 +597,11 @@ def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, 
     do not fit even at the smallest type, fewer dots (as many fewer as numbers failed, down to
     ``fewest``) and the numbers placed again, starting at that smallest size. Where that
     leaves at least ``fewest`` (and always at ``fewest``, or under it on a line too short for
-    it) the dots whose numbers find no room go; if that takes many others with it, fewer dots
-    are also placed anew (:data:`ANEW_ROUNDS` times at most at ``fewest`` or under), and the
-    puzzle with clear numbers and the most dots is kept. ``first``: the first round's dots,
-    if already shaped."""
+    it) the dots whose numbers find no room go, and where that leaves fewer than ``fewest``,
+    dots are put back where the line has room (:func:`_refilled`); if that takes many others
+    with it, fewer dots are also placed anew (:data:`ANEW_ROUNDS` times at most at
+    ``fewest`` or under), and the puzzle with clear numbers and the most dots is kept.
+    ``first``: the first round's dots, if already shaped."""
     fpt = template.label_font_pt
     before = math.inf                # dots of the previous round: a round must take fewer
     anew = 0                         # rounds at or under the floor
@@ -610,11 +620,11 @@ def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, 
         with t("labels"):
             # numbers keep off the given details as off the line
             printed = np.vstack([q] + [resample(d, 0.25)[0] for d in details_mm])
-            boxes, placed, fpt, bad = _fit_labels(q, idx, lay, g, template, seed, printed, fpt,
-                                                  shaped[3])
+            boxes, placed, fpt, bad, on_line = _fit_labels(q, idx, lay, g, template, seed,
+                                                           printed, fpt, shaped[3])
         unplaced = int((~placed).sum())
         if unplaced == 0 and bad <= 0.02 * len(idx):
-            return _better(best, (*shaped, boxes, placed, fpt, bad))
+            return _better(best, (*shaped[:4], boxes, placed, fpt, bad))
         floor = len(idx) <= fewest
         anew += floor
         last = len(idx) >= before or anew > ANEW_ROUNDS
@@ -623,8 +633,10 @@ def _shape_puzzle(path, k, fewest, line, to_page, g, lay, template, seed, lift, 
             # another); kept at once, clear and faithful, unless that took many others along
             # or left fewer than the range's least. A drop keeps the dots that fit; the next
             # round's fewer dots placed anew are better placed but fewer, so the best of both
-            dropped = _dropping_unplaced(q, idx, shaped[3], boxes, placed, bad, lay, g, seed,
-                                         printed, fpt)
+            dropped = _dropping_unplaced(q, idx, shaped[3], boxes, placed, on_line, lay, g,
+                                         seed, printed, fpt)
+            if len(dropped[0]) < fewest:
+                dropped = _refilled(q, dropped, shaped[4], fewest, lay, g, printed, fpt)
             kept = len(dropped[0])
             # over the floor, only a clear drop is worth keeping: fewer dots placed anew
             # will be clearer
@@ -659,10 +671,13 @@ def _better(best, puzzle, keyed=False):
     return pair if keyed else pair[1]
 
 
-def _dropping_unplaced(q, idx, jump, boxes, placed, bad, lay, g: _Geometry, seed, printed,
-                       fpt, rounds=6):
+def _dropping_unplaced(q, idx, jump, boxes, placed, on_line, lay, g: _Geometry, seed,
+                       printed, fpt, rounds=6):
     """The dots whose numbers found no room dropped (:func:`drop_dots`, the order kept
-    unambiguous) and the numbers placed again at ``fpt``, until every number has room."""
+    unambiguous) and the numbers placed again at ``fpt``, until every number has room.
+    Returns the dots, their marks, the numbers' boxes, which are placed, how many are unplaced
+    or on the line, and which are on the line."""
+    bad = int((~placed).sum()) + int((on_line & placed).sum())
     for _ in range(rounds):
         inner = np.zeros(len(idx), bool)
         inner[1:-1] = True
@@ -678,7 +693,52 @@ def _dropping_unplaced(q, idx, jump, boxes, placed, bad, lay, g: _Geometry, seed
         boxes, placed, on_line = _numbers(q, idx, _label_sizes(len(idx), fpt), lay, g,
                                           printed, seed)
         bad = int((~placed).sum()) + int((on_line & placed).sum())
-    return idx, jump, boxes, placed, bad
+    return idx, jump, boxes, placed, bad, on_line
+
+
+def _refilled(q, dropped, bare, want, lay, g: _Geometry, printed, fpt):
+    """:func:`_dropping_unplaced`'s puzzle, fewer than ``want`` dots, with dots added up to
+    ``want`` where the line has room for them and their numbers (:func:`.room.add_dots`; none
+    inside a jump, ``bare``), the numbers placed kept: the dots a crowded stretch lost go
+    where the line runs alone. First the numbers on the line are placed again off it where
+    they can be (:func:`.room.clear_numbers`), and if more than 2% still lie on it, their
+    dots go too (:func:`_off_line`), to be put back with the others: the puzzle's numbers
+    are then clear."""
+    idx, jump, boxes, placed, bad, on_line = dropped
+    if not placed.all():
+        return dropped
+    n = len(idx)
+    boxes, placed, on_line = clear_numbers(
+        q[idx], boxes, placed, on_line, _label_sizes(n, fpt), g.radius,
+        dot_radii(n, g.radius, {0: g.marker, n - 1: g.marker}), lay.picture, printed)
+    if on_line.sum() > 0.02 * n:
+        idx, jump, boxes, placed, on_line = _off_line(q, idx, jump, boxes, placed, on_line, lay,
+                                                      g, printed, fpt)
+    # the sizes of n numbers, asked again and again as dots are added
+    sizes_of = functools.lru_cache(maxsize=8)(lambda n: _label_sizes(n, fpt))
+    idx, boxes, placed, jump, on_line = add_dots(
+        q, idx, boxes, placed, want, sizes_of, g.radius,
+        lambda n: dot_radii(n, g.radius, {0: g.marker, n - 1: g.marker}), lay.picture, printed,
+        _least_gap(g), g.marker + g.radius + DOT_GAP_MM, g.clear, bare, jump, on_line)
+    bad = int((~placed).sum()) + int((on_line & placed).sum())
+    return idx, jump, boxes, placed, bad, on_line
+
+
+def _off_line(q, idx, jump, boxes, placed, on_line, lay, g: _Geometry, printed, fpt):
+    """The dots whose numbers lie on the line dropped (:func:`drop_dots`; not the ends nor a
+    marked jump's two), the other numbers kept where they are, those that changed width
+    placed again (:func:`.room.renumbered`)."""
+    inner = np.zeros(len(idx), bool)
+    inner[1:-1] = True
+    inner &= ~jump & ~np.append(jump[1:], False)
+    kept = drop_dots(q, idx, np.flatnonzero(on_line & inner), g.clear)
+    keep = np.isin(idx, kept)
+    n = len(kept)
+    boxes, placed, on_line = renumbered(
+        q[kept], boxes[keep], placed[keep], on_line[keep], _label_sizes(len(idx), fpt)[keep],
+        _label_sizes(n, fpt), g.radius, dot_radii(n, g.radius, {0: g.marker, n - 1: g.marker}),
+        lay.picture, printed)
+    return kept, jump[keep], boxes, placed, on_line
 
 
 def _numbers(q, idx, sizes, lay, g: _Geometry, printed, seed, unread=False):
@@ -709,8 +769,8 @@ def _fit_labels(q, idx, lay, g: _Geometry, template: Template, seed, printed=Non
     (or on the ``printed`` points, default the line ``q``); or until the only ones unplaced
     are a few (:data:`UNREAD_SHARE`) that find no place reading as their own, whose dots can
     go (not the ends, nor the ``fixed`` ones: marked jumps, and so the dots before them).
-    Returns the boxes, which were placed, the size and how many numbers are unplaced or on
-    the line."""
+    Returns the boxes, which were placed, the size, how many numbers are unplaced or on
+    the line, and which are on the line."""
     fpt = template.label_font_pt if start_pt is None else start_pt
     printed = q if printed is None else printed
     x0, y0, x1, y1 = lay.picture
@@ -727,15 +787,15 @@ def _fit_labels(q, idx, lay, g: _Geometry, template: Template, seed, printed=Non
         boxes, placed, on_line, unread = _numbers(q, idx, sizes, lay, g, printed, seed, True)
         bad = int((~placed).sum()) + int((on_line & placed).sum())
         if best is None or bad < best[0]:
-            best = (bad, boxes, placed, fpt)
+            best = (bad, boxes, placed, fpt, on_line)
         clear = on_line.sum() <= 0.02 * len(idx)
         if (~placed).sum() == 0 and clear or fpt <= MIN_LABEL_PT:
             break
         if clear and np.array_equal(~placed, unread) and not (unread & keep).any() \
                 and 0 < unread.sum() <= UNREAD_SHARE * len(idx):
-            return boxes, placed, fpt, bad
+            return boxes, placed, fpt, bad, on_line
         fpt = max(MIN_LABEL_PT, round(fpt * 0.85, 2))
-    return best[1], best[2], best[3], best[0]
+    return best[1], best[2], best[3], best[0], best[4]
 
 
 def _labels_dropping(q, idx, lay, g: _Geometry, seed):
