@@ -177,8 +177,8 @@ def test_job_key_is_unchanged(monkeypatch):
 
 
 def test_batch_as_a_library_after_the_engine_ran_here(folder, tmp_path):
-    # plain values in, a Report out; workers start cleanly although this process has run the
-    # engine's parallel kernels (GNU OpenMP does not survive a fork)
+    # plain values in, a Report out; workers forked from this process start cleanly although
+    # it has run the engine (its kernels' threads, the subject model's session)
     import dotpuzzle as dp
     from dotpuzzle.batch import Job, collect_jobs, make_batch
     dp.make(folder / "cat.jpg", work_size=200, dots=20)
