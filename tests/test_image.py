@@ -321,3 +321,41 @@ print("numba" in sys.modules)
     assert not (tmp_path / "numba").exists() or not any((tmp_path / "numba").iterdir())
     assert runs[0] == runs[1] and runs[0].count("\n") == 8
     assert runs[0].splitlines()[-1] == "False"                 # numba never imported
+
+
+def test_nan_in_the_kernels_inputs_reads_inside_the_image():
+    # <int>NaN is INT_MIN: an unguarded clamp let it index far outside the buffer (a segfault,
+    # hence a subprocess); every kernel clamps NaN to the image, and its output stays finite
+    import subprocess
+    import sys
+    code = """
+import numpy as np
+from dotpuzzle.image.fdog import dog_across, dog_kernel, flow_samples
+from dotpuzzle.image.lab import rgb_to_lab_planes
+img = np.random.default_rng(0).random((64, 64)).astype(np.float32)
+nan = np.full_like(img, np.nan)
+tx = np.where(np.arange(64) % 2 == 0, nan, np.float32(0.6))
+k = dog_kernel(1.0, 0.99)
+outs = [dog_across(img, tx, nan, k, sampling=s) for s in ("bilinear", "nearest")]
+idx = [flow_samples(tx, nan, reads=r)[0] for r in ("bilinear", "rounded")]
+lab = rgb_to_lab_planes(np.dstack([nan, img, img]))
+print(all(np.isfinite(o).all() for o in outs + [lab]),
+      all(((i >= -1) & (i < img.size)).all() for i in idx))
+"""
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr[-500:]
+    assert run.stdout.split() == ["True", "True"]
+
+
+def test_a_float_photo_with_nan_or_inf_loads_finite(tmp_path):
+    from PIL import Image
+    from dotpuzzle.image.load import load_photo, photo_from_array
+    a = np.full((40, 60), 0.8, np.float32)
+    a[10:20, 10:30] = np.nan
+    a[25:30, 40:50] = np.inf
+    a[30:35, 5:15] = -np.inf
+    Image.fromarray(a, mode="F").save(tmp_path / "nan.tif")
+    for photo in (load_photo(tmp_path / "nan.tif", work_size=0),
+                  load_photo(tmp_path / "nan.tif", work_size=90), photo_from_array(a)):
+        assert np.isfinite(photo.image).all()
+        assert photo.image[2, 2, 0] == np.float32(0.8) and photo.image.min() == 0

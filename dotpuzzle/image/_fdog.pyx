@@ -26,7 +26,10 @@ cdef float* _scratch(Py_ssize_t n) except NULL nogil:
 
 
 cdef inline float _clamp(float v, float lo, float hi) noexcept nogil:
-    return lo if v < lo else (hi if v > hi else v)
+    # NaN goes to lo: <int>NaN would be INT_MIN, an index far outside the image
+    if not (v >= lo):
+        return lo
+    return hi if v > hi else v
 
 
 def etf_pass(const float[:, ::1] tx, const float[:, ::1] ty, const float[:, ::1] mag,

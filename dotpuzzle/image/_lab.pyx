@@ -6,7 +6,7 @@ throughout, each pixel on its own (the same bits on any thread count)."""
 cdef inline float _lookup(float v, const float* table, Py_ssize_t n) noexcept nogil:
     # linear interpolation in a table of n + 1 values over [0, 1]
     cdef Py_ssize_t i
-    if v < 0.0:
+    if not (v >= 0.0):                      # NaN too: <Py_ssize_t>NaN indexes far outside
         v = 0.0
     elif v > 1.0:
         v = 1.0

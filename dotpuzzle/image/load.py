@@ -87,7 +87,9 @@ def _to_rgb_array(img: Image.Image) -> np.ndarray:
     """Any Pillow mode -> float32 RGB in [0, 1], transparency composited on white."""
     mode = img.mode
     if mode in ("I;16", "I;16L", "I;16B", "I;16N", "I", "F"):
-        a = np.asarray(img, dtype=np.float32)
+        # a float image may hold NaN or inf (no data): black, so that every kernel sees finite
+        # values and the scale below is the finite samples'
+        a = np.nan_to_num(np.asarray(img, dtype=np.float32), nan=0.0, posinf=0.0, neginf=0.0)
         top = 65535.0 if (mode.startswith("I;16") or a.max(initial=0) > 255) else 255.0
         if mode == "F" and a.max(initial=0) <= 1.0:
             top = 1.0
@@ -188,7 +190,7 @@ def photo_from_array(rgb, path="<array>", work_size: int = 0) -> Photo:
     a = np.asarray(rgb)
     if a.dtype == np.uint8:
         a = a.astype(np.float32) / 255.0
-    a = a.astype(np.float32)
+    a = np.nan_to_num(a.astype(np.float32), nan=0.0, posinf=0.0, neginf=0.0)  # as _to_rgb_array
     if a.ndim == 2:
         a = np.repeat(a[..., None], 3, axis=2)
     if a.ndim != 3 or a.shape[2] < 3:
