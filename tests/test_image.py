@@ -359,3 +359,36 @@ def test_a_float_photo_with_nan_or_inf_loads_finite(tmp_path):
                   load_photo(tmp_path / "nan.tif", work_size=90), photo_from_array(a)):
         assert np.isfinite(photo.image).all()
         assert photo.image[2, 2, 0] == np.float32(0.8) and photo.image.min() == 0
+
+
+@pytest.mark.parametrize("shape", [(1, 150), (150, 1)])
+def test_one_row_or_column_images_read_only_their_own_pixels(shape):
+    # each array is followed in memory by huge values: a read past its last pixel shows
+    from dotpuzzle.image.fdog import _integrate, dog_across, dog_kernel, flow_samples
+
+    def padded(a):
+        buf = np.full(a.size + 64, 1e30, np.float32)
+        buf[:a.size] = a.ravel()
+        return buf[:a.size].reshape(a.shape)
+
+    rng = np.random.default_rng(1)
+    img = padded(rng.random(shape, np.float32) * 100)
+    ang = rng.random(shape) * 2 * np.pi
+    tx, ty = padded(np.cos(ang)), padded(np.sin(ang))
+    k = dog_kernel(1.0, 0.99)
+    bound = np.abs(k).sum() * 100
+    for s in ("bilinear", "nearest"):
+        runs = [dog_across(img, tx, ty, k, s) for _ in range(2)]
+        assert np.array_equal(runs[0], runs[1]) and np.abs(runs[0]).max() <= bound
+    for reads in ("bilinear", "rounded"):
+        steps = flow_samples(tx, ty, reads=reads)
+        runs = [_integrate(img, steps, 3.0, "bilinear" if reads == "bilinear" else "subpixel")[0]
+                for _ in range(2)]
+        # a weighted mean of values in [0, 100]
+        assert np.array_equal(runs[0], runs[1]) and np.all((runs[0] >= 0) & (runs[0] <= 100))
+    # bilinear reads with no neighbour are the pixel itself: as the image with its row or
+    # column repeated
+    two = tuple(2 if n == 1 else n for n in shape)
+    wide = [np.ascontiguousarray(np.broadcast_to(a, two)) for a in (img, tx, ty)]
+    assert np.array_equal(dog_across(img, tx, ty, k),
+                          dog_across(*wide, k)[:shape[0], :shape[1]])

@@ -123,6 +123,9 @@ cdef void _dog_bilinear(const float* img, Py_ssize_t h, Py_ssize_t w, const floa
     # loop over x is a vector of gathers (AVX2), with no dependency between pixels
     cdef Py_ssize_t x, k
     cdef int x0, y0, j, wi = <int>w
+    # the right and lower neighbours' offsets, none in a 1-column or 1-row image
+    cdef int sx = 1 if w > 1 else 0, sy = wi if h > 1 else 0
+    cdef int xm = <int>(w - 1 - sx), ym = <int>(h - 1) - (1 if h > 1 else 0)
     cdef float xmax = <float>(w - 1.001), ymax = <float>(h - 1.001), fk, kw
     cdef float px, py, ax, ay, a, b, c, d, top, bot
     for x in range(xa, xb):
@@ -134,15 +137,15 @@ cdef void _dog_bilinear(const float* img, Py_ssize_t h, Py_ssize_t w, const floa
             # the gradient direction n = the tangent rotated back: (ty, -tx)
             px = _clamp(<float>x + fk * ty[x], 0.0, xmax)
             py = _clamp(<float>y + fk * -tx[x], 0.0, ymax)
-            x0 = <int>px
-            y0 = <int>py
+            x0 = min(<int>px, xm)
+            y0 = min(<int>py, ym)
             ax = px - <float>x0
             ay = py - <float>y0
             j = y0 * wi + x0
             a = img[j]
-            b = img[j + 1]
-            c = img[j + wi]
-            d = img[j + wi + 1]
+            b = img[j + sx]
+            c = img[j + sy]
+            d = img[j + sy + sx]
             top = a + (b - a) * ax
             bot = c + (d - c) * ax
             out[x] = out[x] + kw * (top + (bot - top) * ay)
@@ -242,6 +245,9 @@ def trace_flow(const float[:, ::1] tx, const float[:, ::1] ty, int32_t[:, :, ::1
     cdef int way
     cdef float xlo = -0.5, xhi = <float>w - <float>0.5, yhi = <float>h - <float>0.5
     cdef float xmax = <float>(w - 1.001), ymax = <float>(h - 1.001), tiny = 1e-12
+    # the right and lower neighbours' offsets, none in a 1-column or 1-row image
+    cdef Py_ssize_t sx = 1 if w > 1 else 0, sy = 1 if h > 1 else 0
+    cdef Py_ssize_t xm = w - 1 - sx, ym = h - 1 - sy
     cdef float sgn, nx, ny, cx, cy, ax, ay, bx, by, hx, hy, c0, c1, c2, c3, ux, uy, m2, rr
     cdef float v0x, v0y, v1x, v1y, v2x, v2y, v3x, v3y
     cdef float *px, *py, *dx, *dy
@@ -271,8 +277,8 @@ def trace_flow(const float[:, ::1] tx, const float[:, ::1] ty, int32_t[:, :, ::1
                         ny = py[x] + dy[x]
                         cx = _clamp(nx, 0.0, xmax)
                         cy = _clamp(ny, 0.0, ymax)
-                        x0 = <Py_ssize_t>cx
-                        y0_ = <Py_ssize_t>cy
+                        x0 = min(<Py_ssize_t>cx, xm)
+                        y0_ = min(<Py_ssize_t>cy, ym)
                         ax = cx - <float>x0
                         ay = cy - <float>y0_
                         bx = 1 - ax
@@ -280,9 +286,9 @@ def trace_flow(const float[:, ::1] tx, const float[:, ::1] ty, int32_t[:, :, ::1
                         hx = dx[x]
                         hy = dy[x]
                         v0x = tx[y0_, x0]; v0y = ty[y0_, x0]
-                        v1x = tx[y0_, x0 + 1]; v1y = ty[y0_, x0 + 1]
-                        v2x = tx[y0_ + 1, x0]; v2y = ty[y0_ + 1, x0]
-                        v3x = tx[y0_ + 1, x0 + 1]; v3y = ty[y0_ + 1, x0 + 1]
+                        v1x = tx[y0_, x0 + sx]; v1y = ty[y0_, x0 + sx]
+                        v2x = tx[y0_ + sy, x0]; v2y = ty[y0_ + sy, x0]
+                        v3x = tx[y0_ + sy, x0 + sx]; v3y = ty[y0_ + sy, x0 + sx]
                         # each corner's tangent turned to agree with the heading
                         c0 = bx * by if v0x * hx + v0y * hy >= 0 else -(bx * by)
                         c1 = ax * by if v1x * hx + v1y * hy >= 0 else -(ax * by)
@@ -371,6 +377,9 @@ def integrate_samples(const float[:, ::1] f, const int32_t[:, :, ::1] idx,
     cdef float* ws
     cdef float g, gk, ax, ay, top, bot, inv = <float>1.0 / <float>255.0
     cdef int32_t j0, c
+    # the right and lower neighbours' offsets (trace_flow's top-left pixels leave room for
+    # them), none in a 1-column or 1-row image
+    cdef int32_t sx = 1 if w > 1 else 0, sy = <int32_t>w if h > 1 else 0
     with nogil:
         for i in range(i0, i1):
             trow = rows[i]
@@ -396,8 +405,9 @@ def integrate_samples(const float[:, ::1] f, const int32_t[:, :, ::1] idx,
                                     c = rf[x]
                                     ax = <float>(c & 255) * inv
                                     ay = <float>(c >> 8) * inv
-                                    top = flat[j0] + (flat[j0 + 1] - flat[j0]) * ax
-                                    bot = flat[j0 + w] + (flat[j0 + w + 1] - flat[j0 + w]) * ax
+                                    top = flat[j0] + (flat[j0 + sx] - flat[j0]) * ax
+                                    bot = (flat[j0 + sy]
+                                           + (flat[j0 + sy + sx] - flat[j0 + sy]) * ax)
                                     a[x] = a[x] + g * (top + (bot - top) * ay)
                                     ws[x] = ws[x] + g
                         else:
