@@ -52,6 +52,8 @@ def test_the_avx2_build_gives_the_bits_of_the_baseline_build(monkeypatch):
     # setup.py builds the filters twice on x86-64; rows.kernels picks one by the CPU: neither
     # may use FMA or fast-math, or a photo's puzzle would depend on the machine
     import importlib
+    if not rows._has_avx2():                # importing is fine, running would be SIGILL
+        pytest.skip("this CPU has no AVX2")
     try:
         builds = [[importlib.import_module(f"dotpuzzle.image._{m}{v}")
                    for m in ("lab", "bilateral", "fdog")] for v in ("", "_avx2")]
@@ -80,3 +82,20 @@ def test_the_thread_count_is_numba_num_threads_when_set(monkeypatch):
     assert rows.thread_count() == 3
     monkeypatch.delenv("NUMBA_NUM_THREADS")
     assert rows.thread_count() == len(os.sched_getaffinity(0))
+
+
+@pytest.mark.parametrize("cpu_has_avx2", [True, False])
+def test_kernels_picks_the_avx2_build_exactly_when_the_cpu_has_it(monkeypatch, cpu_has_avx2):
+    import importlib.util
+    built = importlib.util.find_spec("dotpuzzle.image._fdog_avx2") is not None
+    monkeypatch.setattr(rows, "_has_avx2", lambda: cpu_has_avx2)
+    name = rows.kernels("_fdog").__name__
+    assert name == ("dotpuzzle.image._fdog_avx2" if cpu_has_avx2 and built
+                    else "dotpuzzle.image._fdog")
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/cpuinfo"), reason="no /proc/cpuinfo")
+def test_the_avx2_check_agrees_with_the_cpus_flags():
+    flags = [line.split(":", 1)[1].split() for line in open("/proc/cpuinfo")
+             if line.startswith("flags")]
+    assert rows._has_avx2() == ("avx2" in flags[0] if flags else False)
