@@ -241,8 +241,9 @@ def _integrate(f, steps, sigma_m, flow_sampling, sums=None, tiles=None):
         tiles = None
     acc, wsum = sums
     if flow_sampling == "nearest":
-        todo = np.arange(f.size) if tiles is None else np.flatnonzero(
-            _tile_pixels(tiles, f.shape))
+        # int64 as the kernel takes (arange is int32 on Windows with numpy 1.x)
+        todo = np.arange(f.size, dtype=np.int64) if tiles is None else np.flatnonzero(
+            _tile_pixels(tiles, f.shape)).astype(np.int64, copy=False)
         part, wpart = np.empty(todo.size, np.float32), np.empty(todo.size, np.float32)
         cur = np.empty(todo.size, np.int32)
         over_rows(_fdog.integrate_along, todo.size, f.ravel(), steps, gauss, todo, acc.ravel(),
