@@ -260,6 +260,10 @@ def trace_flow(const float[:, ::1] tx, const float[:, ::1] ty, int32_t[:, :, ::1
         px = _scratch(4 * w)
         py = px + w; dx = px + 2 * w; dy = px + 3 * w
         alive = <unsigned char*>malloc(w)
+        if alive == NULL:
+            free(px)
+            with gil:
+                raise MemoryError()
         for y in range(y0, y1):
             for way in range(2):
                 sgn = 1.0 if way == 0 else -1.0
@@ -330,6 +334,10 @@ def trace_flow_rounded(const float[:, ::1] tx, const float[:, ::1] ty, int32_t[:
         px = _scratch(4 * w)
         py = px + w; dx = px + 2 * w; dy = px + 3 * w
         alive = <unsigned char*>malloc(w)
+        if alive == NULL:
+            free(px)
+            with gil:
+                raise MemoryError()
         for y in range(y0, y1):
             for way in range(2):
                 sgn = 1.0 if way == 0 else -1.0
