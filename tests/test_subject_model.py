@@ -249,3 +249,10 @@ def test_thread_counts_give_the_same_bytes(chelsea):
     outs.append(ours.run(None, {ours.get_inputs()[0].name: x})[0])
     assert np.array_equal(outs[0], outs[1]) and np.array_equal(outs[0], outs[2])
     assert 1 <= model.threads() <= model.MAX_THREADS
+
+
+@pytest.mark.parametrize("env, want", [("1", 1), ("64", model.MAX_THREADS)])
+def test_session_threads_follow_the_kernels_thread_count(monkeypatch, env, want):
+    # a batch worker that sets one thread (NUMBA_NUM_THREADS=1) gets one ORT thread too
+    monkeypatch.setenv("NUMBA_NUM_THREADS", env)
+    assert model.threads() == want

@@ -17,11 +17,11 @@ it stays onnxruntime's default.
 from __future__ import annotations
 
 import functools
-import os
 
 import numpy as np
 from PIL import Image
 
+from ..image.rows import thread_count
 from .zoo import SubjectModel, shipped_model
 
 #: onnxruntime's intra-op threads at most (see the module's docstring): two model runs took
@@ -30,8 +30,9 @@ MAX_THREADS = 2
 
 
 def threads() -> int:
-    """The intra-op threads a session runs on: the cores, at most :data:`MAX_THREADS`."""
-    return max(1, min(MAX_THREADS, os.cpu_count() or 1))
+    """The intra-op threads a session runs on: the image kernels' (``NUMBA_NUM_THREADS``, which
+    batch workers set to one each, else the usable cores), at most :data:`MAX_THREADS`."""
+    return max(1, min(MAX_THREADS, thread_count()))
 
 
 def available() -> bool:
