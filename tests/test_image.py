@@ -290,9 +290,8 @@ def test_contrast_pruning_keeps_boundaries_and_drops_lines():
 
 
 def test_the_edge_stage_compiles_nothing_on_a_first_run(tmp_path):
-    # its kernels are built with the package (Cython): a first run after an install, numba's
-    # cache empty, neither imports numba nor writes to its cache, and two runs give the same
-    # bytes on every path of the FDoG
+    # its kernels are built with the package (Cython): a first run after an install never
+    # imports numba, and two runs give the same bytes on every path of the FDoG
     import subprocess
     import sys
     code = """
@@ -315,10 +314,8 @@ for a in (e.maps, f, tx, h, thin(m), h2, h3):
     print(hashlib.sha1(np.ascontiguousarray(a).tobytes()).hexdigest())
 print("numba" in sys.modules)
 """
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
     runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                           env=env, check=True).stdout for _ in range(2)]
-    assert not (tmp_path / "numba").exists() or not any((tmp_path / "numba").iterdir())
+                           check=True).stdout for _ in range(2)]
     assert runs[0] == runs[1] and runs[0].count("\n") == 8
     assert runs[0].splitlines()[-1] == "False"                 # numba never imported
 

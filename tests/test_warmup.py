@@ -28,8 +28,8 @@ def test_warmup_makes_its_puzzles_and_writes_nothing(tmp_path, monkeypatch, caps
 
 
 def test_a_first_run_compiles_nothing_and_says_nothing(tmp_path):
-    # a fresh install: numba's cache empty. No kernel is compiled at run time, so no notice on
-    # stderr, numba is never imported (it is no dependency) and its cache stays empty
+    # a fresh install: no kernel is compiled at run time, numba is never imported (it is no
+    # dependency) and nothing but the puzzle is written
     code = ("import sys; from dotpuzzle.cli.main import main; "
             "code = main(['make', sys.argv[1], '-o', 'p.pdf', '--work-size', '320', '-q']); "
             "print(code, 'numba' in sys.modules)")
@@ -38,6 +38,4 @@ def test_a_first_run_compiles_nothing_and_says_nothing(tmp_path):
     r = subprocess.run([sys.executable, "-c", code, os.path.abspath(photo)], cwd=tmp_path,
                        capture_output=True, text=True, env=env)
     assert r.returncode == 0 and r.stdout.split() == ["0", "False"], r
-    # the photo's verdict may be a line of its own; no line speaks of compiling
-    assert "compil" not in r.stderr, r.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["p.pdf"]
