@@ -327,14 +327,14 @@ def _split(q, s, idx, boxes, placed, i, sizes_of, radius, radii_of, area, cover,
     return None
 
 
-def clear_numbers(xy, boxes, placed, on_line, sizes, radius, radii, area, printed):
-    """The numbers on the line placed again, one by one, where they are free of it and of
-    every rule (:func:`place_number`; so may two others be); those that find no such place
-    stay. Returns the boxes, which are placed and which lie on the line."""
+def _place_again(which, keep, xy, boxes, placed, on_line, sizes, radius, radii, area, printed):
+    """The placed numbers ``which`` (bool, per dot) placed again one by one
+    (:func:`place_number`); one that finds no place keeps its box (``keep``) or is left
+    unplaced. Returns the boxes, which are placed and which lie on the line."""
     boxes, placed, on_line = (np.array(a) for a in (boxes, placed, on_line))
     cover = covering(printed, area)
-    for j in np.flatnonzero(on_line & placed):
-        free = placed.copy()
+    for j in np.flatnonzero(which & placed):
+        free = placed.copy() if keep else placed
         free[j] = False
         done = place_number(j, xy, sizes, radius, radii, boxes, free, area, cover)
         if done is not None:
@@ -343,17 +343,18 @@ def clear_numbers(xy, boxes, placed, on_line, sizes, radius, radii, area, printe
     return boxes, placed, on_line
 
 
+def clear_numbers(xy, boxes, placed, on_line, sizes, radius, radii, area, printed):
+    """The numbers on the line placed again, one by one, where they are free of it and of
+    every rule (:func:`place_number`; so may two others be); those that find no such place
+    stay. Returns the boxes, which are placed and which lie on the line."""
+    return _place_again(np.asarray(on_line, bool), True, xy, boxes, placed, on_line, sizes,
+                        radius, radii, area, printed)
+
+
 def renumbered(xy, boxes, placed, on_line, old, sizes, radius, radii, area, printed):
     """The numbers placed again whose size changed (``old`` to ``sizes``, per dot) once dots
     went and the rest were numbered anew (100 to 99, the boxed last): each where it is free
     (:func:`place_number`), else left unplaced. Returns the boxes, which are placed and which
     lie on the line."""
-    boxes, placed, on_line = (np.array(a) for a in (boxes, placed, on_line))
-    cover = covering(printed, area)
-    for j in np.flatnonzero(np.any(old != sizes, axis=1) & placed):
-        placed[j] = False
-        done = place_number(j, xy, sizes, radius, radii, boxes, placed, area, cover)
-        if done is not None:
-            boxes, placed = done[:2]
-            on_line &= ~done[2]
-    return boxes, placed, on_line
+    return _place_again(np.any(old != sizes, axis=1), False, xy, boxes, placed, on_line, sizes,
+                        radius, radii, area, printed)
