@@ -173,6 +173,9 @@ def draw(photo, *, params: Params = Params(), work_size: int = 1024, level=None,
     drawing = replace(drawing, timings={**t, **drawing.timings})
     if subject_spec(subject)[0] != "all":
         drawing = _subject_traced(_with_subject(drawing, subject, model))
+        if drawing.subject.fallback:
+            # make's fallback: the whole photo (not a rectangle found empty drawn as a frame)
+            drawing = replace(drawing, subject=_fallen_back(drawing.subject))
     levels = list(range(1, params.levels + 1)) if level == "all" else [level]
     return drawing, [drawing.line(lv, seed) for lv in levels]
 
@@ -182,16 +185,27 @@ def _subject_traced(drawing: Drawing) -> Drawing:
     edges, their graph and walk (the paper's, as a whole photo's); a fallback's (the whole
     photo) is the drawing itself."""
     from .subject.contours import drawn_contours
-    if drawing.subject.mask.all():
+    if drawing.subject.mask.all() or drawing.subject.fallback:
         return drawing
     t = Timings()
     params = drawing.params
     chosen = drawn_contours(drawing.edges, drawing.subject.mask, params.outline_snap)
     graph = graph_from_edges(chosen, params, t)
+    if graph.n_edges == 0:      # its outline too small to draw (as make, the whole photo)
+        return replace(drawing, subject=replace(
+            drawing.subject, fallback=True, method="all",
+            reason="the subject is too small to draw its outline"))
     path = find_path(graph, params, *(drawing.ends or (None, None)), t)
     timings = {key: drawing.timings.get(key, 0.0) + t.get(key, 0.0)
                for key in {**drawing.timings, **t}}
     return replace(drawing, edges=chosen, contour_graph=graph, path=path, timings=timings)
+
+
+def _fallen_back(subject):
+    """A fallback ``subject`` (of its own mode, with its reason) as the whole photo."""
+    h, w = subject.mask.shape
+    whole = _whole_photo(h, w, subject.reason)
+    return replace(whole, mode=subject.mode, method="all")
 
 
 def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = None,

@@ -499,3 +499,29 @@ def test_draw_auto_that_falls_back_draws_the_whole_photo_and_says_so(small, tmp_
     assert err.count("\n") == 1 and "nothing stands out, so the whole photo is drawn" in err
     assert main(["draw", str(small), "-o", str(b), "--work-size", "300"]) == 0
     assert a.read_bytes() == b.read_bytes()
+
+
+@pytest.mark.parametrize("subject,said", [
+    ("0,0,8,8", "no subject found inside the rectangle, so the whole photo is drawn"),
+    ("443,292,451,300", "no subject found inside the rectangle, so the whole photo is drawn"),
+    ("0,0,20,20", "no subject found inside the rectangle, so the whole photo is drawn"),
+    ("MASK", "the subject is too small to draw its outline, so the whole photo is drawn"),
+])
+def test_draw_of_a_subject_too_small_draws_the_whole_photo_and_says_so(subject, said, small,
+                                                                       tmp_path, capsys):
+    """A rectangle with nothing found in it, or a subject whose outline is too small to draw
+    (make handles both): draw falls back to the whole photo, the same line as ``all``, and
+    says so in one line (not a rectangle's frame, not an internal error)."""
+    if subject == "MASK":
+        m = np.zeros((300, 451), np.uint8)
+        m[:3, :3] = 255
+        subject = tmp_path / "corner.png"
+        Image.fromarray(m).save(subject)
+    a, b = tmp_path / "a.svg", tmp_path / "b.svg"
+    rc, err = run(["draw", small, "-o", a, "--work-size", 256, "--subject", subject], capsys)
+    assert rc == 0, err
+    assert err.count("\n") == 1 and said in err, err
+    assert "the rectangle itself" not in err
+    rc, err = run(["draw", small, "-o", b, "--work-size", 256, "--subject", "all"], capsys)
+    assert rc == 0, err
+    assert a.read_bytes() == b.read_bytes()

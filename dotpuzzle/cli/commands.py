@@ -68,6 +68,16 @@ def _draw_level(text, levels):
                          value=text) from None
 
 
+def _draw_fallback(subject) -> str:
+    """draw's line when its subject fell back to the whole photo: why, by mode."""
+    hint = {"auto": "; --subject X0,Y0,X1,Y1 says where it is",
+            "rect": "; a rectangle round the whole subject may find it"}.get(subject.mode, "")
+    why = subject.reason
+    if subject.mode == "rect" and why.startswith("no subject found inside the rectangle"):
+        why = "no subject found inside the rectangle"
+    return f"{why}, so the whole photo is drawn instead{hint}"
+
+
 def cmd_draw(args):
     from .. import api, debug
     from ..drawing.render import save_line
@@ -82,8 +92,8 @@ def cmd_draw(args):
                                   keep_filtered=bool(args.debug_dir), subject=args.subject,
                                   subject_model=args.subject_model)
         if drawing.subject is not None and drawing.subject.fallback:
-            print(f"dotpuzzle: {args.photo}: {drawing.subject.reason}, so the whole photo is "
-                  "drawn instead; --subject X0,Y0,X1,Y1 says where it is", file=sys.stderr)
+            print(f"dotpuzzle: {args.photo}: {_draw_fallback(drawing.subject)}",
+                  file=sys.stderr)
         ph = drawing.photo
         panels = [drawing.to_source(ln.beziers.reshape(-1, 2)).reshape(-1, 4, 2)
                   for ln in lines]
