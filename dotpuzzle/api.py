@@ -30,7 +30,7 @@ from .params import Params
 from .puzzle.compose import (LINE_PER_DOT, _carrying, _fits, _line_stats, _outgrown,
                              _puzzle_line, _whole_photo, printed_subject, subject_drawing)
 from .results import edges_json, result_json, save_json, subject_json
-from .subject.zoo import resolve_model, shipped_model
+from .subject.zoo import check_model, resolve_model, shipped_model
 from .walk.path import find_path
 from .timing import Timings
 
@@ -364,6 +364,7 @@ def model_for(spec=None, subject="auto"):
         ``param="subject_model"``: an unknown name, a bad file, a download that failed or
         whose sha256 differs from the published one.
     """
+    check_model(spec)           # refused even where unused, as make refuses it
     if subject_spec(subject)[0] not in ("auto", "rect"):
         return None
     return resolve_model(spec)

@@ -478,6 +478,7 @@ def test_draw_of_a_subject_stays_within_its_box(small, tmp_path, capsys):
      "--subject 5000,5000,6000,6000: outside the photo (451x300 pixels)"),
     (["--subject", "1,2,3"], "--subject 1,2,3: expected auto, all, X0,Y0,X1,Y1 or a mask image"),
     (["--subject", "auto", "--subject-model", "OUT/none.onnx"], "--subject-model OUT/none.onnx"),
+    (["--subject", "all", "--subject-model", "nosuch"], "--subject-model nosuch: unknown model"),
 ])
 def test_draw_refuses_a_bad_subject_before_the_work(argv, said, small, tmp_path, capsys, no_work):
     argv = [str(a).replace("OUT", str(tmp_path)) for a in argv]
