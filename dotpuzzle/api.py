@@ -317,7 +317,12 @@ def photo_subject(photo: Photo, subject="auto", model=None, method: str = "model
         return find_subject(photo.image, "rect", rect=_subject_box(photo, value), **how)
     if mode == "mask" and isinstance(value, str):
         value = load_mask(value, photo.image.shape[:2])
-    return find_subject(photo.image, mode, mask=value, **how)
+    try:
+        return find_subject(photo.image, mode, mask=value, **how)
+    except UsageError as e:         # the API's mask is its subject option
+        if e.param != "mask":
+            raise
+        raise UsageError(e.message, param="subject") from None
 
 
 def _subject_box(photo: Photo, value):

@@ -526,3 +526,19 @@ def test_draw_of_a_subject_too_small_draws_the_whole_photo_and_says_so(subject, 
     rc, err = run(["draw", small, "-o", b, "--work-size", 256, "--subject", "all"], capsys)
     assert rc == 0, err
     assert a.read_bytes() == b.read_bytes()
+
+
+@pytest.mark.parametrize("command", ["draw", "make"])
+def test_a_mask_that_vanishes_at_the_working_size_is_refused_by_name(command, small, tmp_path,
+                                                                      capsys):
+    """A mask whose white is one photo pixel, gone once scaled to the working size: refused
+    in one line naming the file (not a --mask option there is not), no output."""
+    m = np.zeros((300, 451), np.uint8)
+    m[150, 200] = 255
+    mask = tmp_path / "dot.png"
+    Image.fromarray(m).save(mask)
+    out = tmp_path / ("l.svg" if command == "draw" else "p.pdf")
+    rc, err = run([command, small, "-o", out, "--work-size", 256, "--subject", mask], capsys)
+    assert rc == 2, err
+    assert err.startswith(f"dotpuzzle: {mask}: the mask's white area vanishes"), err
+    assert err.count("\n") == 1 and not out.exists()

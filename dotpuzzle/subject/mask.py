@@ -212,7 +212,8 @@ def load_mask(path, shape: tuple[int, int]) -> np.ndarray:
     Raises
     ------
     InputError
-        ``"{path}: ..."`` when the file is missing, unreadable, or has no subject in it.
+        ``"{path}: ..."`` when the file is missing, unreadable, or has no subject in it (also
+        once scaled to ``shape``).
     """
     try:
         with Image.open(path) as im:
@@ -231,7 +232,11 @@ def load_mask(path, shape: tuple[int, int]) -> np.ndarray:
     mask = gray >= 128
     if not mask.any():
         raise InputError(f"{path}: the mask is all black (white marks the subject)")
-    return resize_mask(mask, shape)
+    scaled = resize_mask(mask, shape)
+    if not scaled.any():        # named here, not as find_subject's mask array
+        raise InputError(f"{path}: the mask's white area vanishes at the working size "
+                         f"({shape[1]}x{shape[0]} pixels); a larger one keeps it")
+    return scaled
 
 
 def save_mask(mask: np.ndarray, path, size: tuple[int, int] | None = None) -> None:
