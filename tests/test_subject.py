@@ -298,3 +298,40 @@ def test_a_small_subject_is_still_a_subject():
     m[:] = False
     m[40:49, 40:49] = True
     assert "too small" in judge(m).reason
+
+
+def test_the_zoomed_square_is_built_at_the_models_size_with_the_same_saliency(monkeypatch):
+    """The zoomed pass's square round a box, much larger than the model's input and partly off
+    the image (its edge pixels repeated): the model is given an image of its own input size
+    (not the square at full resolution: gigabytes on a wide photo), and the saliency is the
+    full-resolution square's, shrunk and grown as the model's input and output are."""
+    from dotpuzzle.subject import find, model as learned
+    from dotpuzzle.subject.zoo import SubjectModel
+
+    rng = np.random.default_rng(3)
+    image = rng.random((500, 900, 3)).astype(np.float32)
+    image[:, 300:600] *= 0.3
+    box, margin, n = (250, 60, 700, 490), 0.25, 64
+
+    def fake(img, model, peak=False):        # box-shrunk to n, smoothed, grown back (bilinear)
+        seen.append(img.shape[:2])
+        x = learned.model_input(img, model)[0].mean(0)
+        x = (x - x.min()) / (x.max() - x.min())
+        return np.clip(np.asarray(Image.fromarray(x.astype(np.float32)).resize(
+            (img.shape[1], img.shape[0]), Image.BILINEAR), np.float32), 0, 1)
+
+    model = SubjectModel(name="fake", path="fake.onnx", size=n)
+    monkeypatch.setattr(learned, "model_saliency", fake)
+    seen = []
+    got = find._square_saliency(image, box, margin, model)
+    assert seen and max(seen[0]) <= n
+    # the square at full resolution, as the pass was built before
+    side = max(450 * 1.5, 430 * 1.5)
+    sx0, sy0 = int(round(475 - side / 2)), int(round(275 - side / 2))
+    sx1, sy1 = int(round(475 + side / 2)), int(round(275 + side / 2))
+    sq = image[np.clip(np.arange(sy0, sy1), 0, 499)][:, np.clip(np.arange(sx0, sx1), 0, 899)]
+    want = np.zeros((500, 900), np.float32)
+    want[max(0, sy0):sy1, max(0, sx0):sx1] = fake(sq, model)[-min(0, sy0):500 - sy0,
+                                                            -min(0, sx0):900 - sx0]
+    assert got.shape == want.shape and np.abs(got - want).max() < 1e-4
+    assert (got[:, :max(0, sx0)] == 0).all() and got[200:300, 400:500].max() > 0

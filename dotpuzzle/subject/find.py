@@ -254,13 +254,54 @@ def _square_saliency(image, box, margin, model):
     cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
     sx0, sy0 = int(round(cx - side / 2)), int(round(cy - side / 2))
     sx1, sy1 = int(round(cx + side / 2)), int(round(cy + side / 2))
-    rows = np.clip(np.arange(sy0, sy1), 0, h - 1)
-    cols = np.clip(np.arange(sx0, sx1), 0, w - 1)
-    crop = learned.model_saliency(image[rows][:, cols], model)
-    out = np.zeros((h, w), np.float32)
     ax0, ay0, ax1, ay1 = max(0, sx0), max(0, sy0), min(w, sx1), min(h, sy1)
-    out[ay0:ay1, ax0:ax1] = crop[ay0 - sy0:ay1 - sy0, ax0 - sx0:ax1 - sx0]
+    out = np.zeros((h, w), np.float32)
+    if sx1 - sx0 <= model.size or sy1 - sy0 <= model.size:
+        rows = np.clip(np.arange(sy0, sy1), 0, h - 1)
+        cols = np.clip(np.arange(sx0, sx1), 0, w - 1)
+        crop = learned.model_saliency(image[rows][:, cols], model)
+        out[ay0:ay1, ax0:ax1] = crop[ay0 - sy0:ay1 - sy0, ax0 - sx0:ax1 - sx0]
+        return out
+    out[ay0:ay1, ax0:ax1] = _small_square_saliency(
+        image[ay0:ay1, ax0:ax1], (ax0 - sx0, ay0 - sy0), (sx1 - sx0, sy1 - sy0), model)
     return out
+
+
+def _small_square_saliency(part, at, side, model):
+    """The saliency of a square of ``side`` (W, H) pixels, larger than the model's input, of
+    which ``part`` is the piece inside the image, at ``at`` (x, y) in it; at ``part``'s size.
+    Built at the model's size, not the square's (at full resolution a wide photo's square
+    took gigabytes): the square with ``part``'s edge pixels repeated, shrunk by the box
+    filter the model's input is (:func:`_box_weights`, one axis then the other), and the
+    saliency of ``part``'s share of it grown back (bilinear), as the square's would be."""
+    n = model.size
+    ph, pw = part.shape[:2]
+    wx = _box_weights(np.clip(np.arange(side[0]) - at[0], 0, pw - 1), pw, n)
+    wy = _box_weights(np.clip(np.arange(side[1]) - at[1], 0, ph - 1), ph, n)
+    # a channel at a time, each pass rounded to float32 as Pillow's are
+    small = np.stack([(wy @ (part[..., c] @ wx.T).astype(np.float32)).astype(np.float32)
+                      for c in range(3)], -1)
+    sal = learned.model_saliency(small, model)
+    sx, sy = n / side[0], n / side[1]
+    back = (at[0] * sx, at[1] * sy, (at[0] + pw) * sx, (at[1] + ph) * sy)
+    im = Image.fromarray(np.ascontiguousarray(sal, np.float32))
+    return np.clip(np.asarray(im.resize((pw, ph), Image.BILINEAR, box=back), np.float32),
+                   0.0, 1.0)
+
+
+def _box_weights(source, n_source, n):
+    """The (n, n_source) weights of Pillow's box filter shrinking a line of
+    ``len(source)`` pixels to ``n`` (its coefficients, as Pillow's ``precompute_coeffs``
+    finds them), pixel q of the line being pixel ``source[q]`` of the image's."""
+    scale = len(source) / n
+    w = np.zeros((n, n_source))
+    for i in range(n):
+        centre = (i + 0.5) * scale
+        lo = max(int(centre - 0.5 * scale + 0.5), 0)
+        hi = min(int(centre + 0.5 * scale + 0.5), len(source))
+        t = (np.arange(lo, hi) - centre + 0.5) / scale
+        np.add.at(w[i], source[lo:hi], ((t > -0.5) & (t <= 0.5)).astype(float))
+    return w / w.sum(1, keepdims=True)
 
 
 def _grown(box, margin, h, w):
