@@ -29,7 +29,8 @@ def _photo():
     return np.clip(rgb, 0, 1)
 
 
-#: The made-up photo's runs: the subject found, boxed (the graph cut) and the whole photo;
+#: The made-up photo's runs: the subject found, in a rectangle (the model's two crops) and
+#: the whole photo;
 #: expert's labels' search
 RUNS = (("auto", "medium"), ("auto", "expert"), ((60, 60, 260, 200), "medium"),
         ("all", "medium"))

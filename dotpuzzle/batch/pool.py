@@ -300,9 +300,11 @@ def counted(jobs, progress=None):
 
 def _pool_context():
     """How to start workers: the platform's default (a fork on Linux: they inherit the
-    modules loaded). The engine leaves no thread behind to break a fork: its kernels' threads
-    live for one call (image/rows.py) and the subject model's session runs on the caller's
-    (subject/model.py, THREADS), so a process that has run the engine forks too."""
+    modules loaded). The engine's kernels' threads live for one call (image/rows.py); the
+    subject model's session runs on up to two intra-op threads of onnxruntime's own pool
+    (subject/model.py, MAX_THREADS), which do not spin, and a child forked after the parent
+    ran it gets the same saliency (tried at 2 threads), so a process that has run the engine
+    forks too."""
     import multiprocessing
     return multiprocessing.get_context(None)
 
