@@ -116,10 +116,16 @@ def drawn_contours(edges: Edges, mask, snap_px=3.0, margin_px=5.0, min_px=12.0) 
         return edges
     outline = mask_outline(mask, _points(edges), snap_px)
     pieces, levels = inner_pieces(edges, mask, edges.n_levels, margin_px, min_px)
-    segs = tuple(outline) + tuple(pieces)
+    return _with_outline(edges, outline, pieces, levels)
+
+
+def _with_outline(edges: Edges, outline, inner, levels) -> Edges:
+    """The contours ``outline`` (closed rings, level 1) then ``inner`` (their ``levels``,
+    closed where they end where they start), on ``edges``' maps and shape."""
+    segs = tuple(outline) + tuple(inner)
     lv = np.concatenate([np.ones(len(outline), int), levels]).astype(edges.levels.dtype)
     closed = np.array([True] * len(outline)
-                      + [bool(np.array_equal(p[0], p[-1])) for p in pieces], bool)
+                      + [bool(np.array_equal(p[0], p[-1])) for p in inner], bool)
     return Edges(segments=segs, levels=lv, closed=closed, maps=edges.maps, shape=edges.shape)
 
 
@@ -207,14 +213,10 @@ def subject_contours(edges: Edges, mask, dots, tolerance_px, level=None, snap_px
                                           edges.n_levels)
         up_to = levels <= level                   # given details: of the level's contours
         pieces, levels = [p for p, u in zip(pieces, up_to) if u], levels[up_to]
-    segs = tuple(outline) + tuple(chosen)
-    lv = np.concatenate([np.ones(len(outline), int), chosen_levels]).astype(edges.levels.dtype)
-    closed = np.array([True] * len(outline)
-                      + [bool(np.array_equal(p[0], p[-1])) for p in chosen], bool)
+    out = _with_outline(edges, outline, chosen, chosen_levels)
     given = () if whole or not details else \
-        given_details(pieces, levels, segs, tolerance_px, details)
-    return Edges(segments=segs, levels=lv, closed=closed, maps=edges.maps,
-                 shape=edges.shape), given
+        given_details(pieces, levels, out.segments, tolerance_px, details)
+    return out, given
 
 
 def _drawn(top: Edges, outline):
