@@ -679,12 +679,7 @@ def _dropping_unplaced(q, idx, jump, boxes, placed, on_line, lay, g: _Geometry, 
     or on the line, and which are on the line."""
     bad = int((~placed).sum()) + int((on_line & placed).sum())
     for _ in range(rounds):
-        inner = np.zeros(len(idx), bool)
-        inner[1:-1] = True
-        # a marked jump's two dots stay (the dot it reaches and the one before it), so the
-        # pencil is still lifted over the jump and only there
-        inner &= ~jump & ~np.append(jump[1:], False)
-        out = np.flatnonzero(~placed & inner)
+        out = np.flatnonzero(~placed & _droppable(jump))
         if len(out) == 0:
             break
         kept = drop_dots(q, idx, out, g.clear)
@@ -710,7 +705,7 @@ def _refilled(q, dropped, bare, want, lay, g: _Geometry, printed, fpt):
     n = len(idx)
     boxes, placed, on_line = clear_numbers(
         q[idx], boxes, placed, on_line, _label_sizes(n, fpt), g.radius,
-        dot_radii(n, g.radius, {0: g.marker, n - 1: g.marker}), lay.picture, printed)
+        _radii(n, g), lay.picture, printed)
     if on_line.sum() > 0.02 * n:
         idx, jump, boxes, placed, on_line = _off_line(q, idx, jump, boxes, placed, on_line, lay,
                                                       g, printed, fpt)
@@ -718,7 +713,7 @@ def _refilled(q, dropped, bare, want, lay, g: _Geometry, printed, fpt):
     sizes_of = functools.lru_cache(maxsize=8)(lambda n: _label_sizes(n, fpt))
     idx, boxes, placed, jump, on_line = add_dots(
         q, idx, boxes, placed, want, sizes_of, g.radius,
-        lambda n: dot_radii(n, g.radius, {0: g.marker, n - 1: g.marker}), lay.picture, printed,
+        lambda n: _radii(n, g), lay.picture, printed,
         _least_gap(g), g.marker + g.radius + DOT_GAP_MM, g.clear, bare, jump, on_line)
     bad = int((~placed).sum()) + int((on_line & placed).sum())
     return idx, jump, boxes, placed, bad, on_line
@@ -728,15 +723,12 @@ def _off_line(q, idx, jump, boxes, placed, on_line, lay, g: _Geometry, printed, 
     """The dots whose numbers lie on the line dropped (:func:`drop_dots`; not the ends nor a
     marked jump's two), the other numbers kept where they are, those that changed width
     placed again (:func:`.room.renumbered`)."""
-    inner = np.zeros(len(idx), bool)
-    inner[1:-1] = True
-    inner &= ~jump & ~np.append(jump[1:], False)
-    kept = drop_dots(q, idx, np.flatnonzero(on_line & inner), g.clear)
+    kept = drop_dots(q, idx, np.flatnonzero(on_line & _droppable(jump)), g.clear)
     keep = np.isin(idx, kept)
     n = len(kept)
     boxes, placed, on_line = renumbered(
         q[kept], boxes[keep], placed[keep], on_line[keep], _label_sizes(len(idx), fpt)[keep],
-        _label_sizes(n, fpt), g.radius, dot_radii(n, g.radius, {0: g.marker, n - 1: g.marker}),
+        _label_sizes(n, fpt), g.radius, _radii(n, g),
         lay.picture, printed)
     return kept, jump[keep], boxes, placed, on_line
 
@@ -747,7 +739,26 @@ def _numbers(q, idx, sizes, lay, g: _Geometry, printed, seed, unread=False):
     only for want of a place that reads as their own); the two ends keep clear of their
     markers."""
     return place_labels(q[idx], sizes, g.radius, lay.picture, printed, 0.25,
-                        {0: g.marker, len(idx) - 1: g.marker}, seed, unread=unread)
+                        _ends(len(idx), g), seed, unread=unread)
+
+
+def _ends(n, g: _Geometry) -> dict:
+    """The radii of the two ends' markers, by dot: what their numbers keep clear of."""
+    return {0: g.marker, n - 1: g.marker}
+
+
+def _radii(n, g: _Geometry):
+    """The radii of ``n`` dots: ``g.radius``, the two ends their markers' (:func:`dot_radii`)."""
+    return dot_radii(n, g.radius, _ends(n, g))
+
+
+def _droppable(jump):
+    """Which dots may be dropped: not the two ends, nor a marked jump's two (the dot it
+    reaches and the one before it), so the pencil is still lifted over the jump and only
+    there."""
+    inner = np.zeros(len(jump), bool)
+    inner[1:-1] = True
+    return inner & ~jump & ~np.append(jump[1:], False)
 
 
 # Numbers whose boxes would cover more than this share of the picture area never all found
