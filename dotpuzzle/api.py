@@ -457,6 +457,9 @@ def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int 
     drawing = trace(photo, params, start, end, work_size, keep_filtered)
     drawing = _with_subject(replace(drawing, timings={**t, **drawing.timings}), subject,
                             model)
+    if drawing.subject.fallback and drawing.subject.method == "rect":
+        # nothing found in the rectangle: the whole photo, not the rectangle's frame drawn
+        drawing = replace(drawing, subject=_fallen_back(drawing.subject))
     puzzle = make_puzzle(drawing, level, dots, difficulty, tpl, title, page, seed,
                          orientation=orientation, subject=drawing.subject, jumps=jumps)
     if puzzle.subject.get("fallback") and not drawing.subject.fallback:

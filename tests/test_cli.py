@@ -542,3 +542,19 @@ def test_a_mask_that_vanishes_at_the_working_size_is_refused_by_name(command, sm
     assert rc == 2, err
     assert err.startswith(f"dotpuzzle: {mask}: the mask's white area vanishes"), err
     assert err.count("\n") == 1 and not out.exists()
+
+
+def test_make_of_a_rectangle_with_nothing_in_it_draws_the_whole_photo_as_it_says(small,
+                                                                                  tmp_path,
+                                                                                  capsys):
+    """make --subject X0,Y0,X1,Y1 where nothing is found: the whole photo's contours, as its
+    one line says (not the rectangle's frame), the JSON's subject the whole photo's."""
+    js = tmp_path / "p.json"
+    rc, err = run(["make", small, "-o", tmp_path / "p.pdf", "--work-size", 256, "--json", js,
+                   "--subject", "0,0,20,20", "-q"], capsys)
+    assert rc == 0, err
+    assert err.count("\n") == 1 and "the whole photo's most significant contours" in err, err
+    assert "the rectangle itself" not in err and "round the whole subject" in err
+    subject = json.loads(js.read_text())["subject"]
+    assert subject["fallback"] and subject["mode"] == "rect" and subject["method"] == "all"
+    assert subject["bbox"] == [0, 0, 451, 300]

@@ -70,12 +70,13 @@ def _draw_level(text, levels):
 
 def _draw_fallback(subject) -> str:
     """draw's line when its subject fell back to the whole photo: why, by mode."""
-    hint = {"auto": "; --subject X0,Y0,X1,Y1 says where it is",
-            "rect": "; a rectangle round the whole subject may find it"}.get(subject.mode, "")
-    why = subject.reason
-    if subject.mode == "rect" and why.startswith("no subject found inside the rectangle"):
-        why = "no subject found inside the rectangle"
-    return f"{why}, so the whole photo is drawn instead{hint}"
+    return f"{subject.reason}, so the whole photo is drawn instead{_hint(subject.mode)}"
+
+
+def _hint(mode) -> str:
+    """What to do when a subject of ``mode`` fell back to the whole photo."""
+    return {"auto": "; --subject X0,Y0,X1,Y1 says where it is",
+            "rect": "; a rectangle round the whole subject may find it"}.get(mode, "")
 
 
 def cmd_draw(args):
@@ -155,7 +156,7 @@ def cmd_make(args):
             why = puzzle.subject["reason"]
             why = why if why.startswith("no clear subject") else f"no clear subject ({why})"
             print(f"dotpuzzle: {args.photo}: {why}, so the whole photo's most significant "
-                  "contours are drawn instead; --subject X0,Y0,X1,Y1 says where it is",
+                  f"contours are drawn instead{_hint(puzzle.subject.get('mode', 'auto'))}",
                   file=sys.stderr)
         t0 = time.perf_counter()
         save_pdf(puzzle, out)

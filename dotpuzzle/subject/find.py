@@ -198,8 +198,7 @@ def find_subject(image: np.ndarray, mode: str = "auto", *, rect=None, mask=None,
             return _subject(found, "rect", name)
         filled = np.zeros((h, w), bool)
         filled[box[1]:box[3], box[0]:box[2]] = True
-        return _subject(filled, "rect", "rect", True, "no subject found inside the rectangle: "
-                        "the rectangle itself")
+        return _subject(filled, "rect", "rect", True, "no subject found inside the rectangle")
     if verdict.clear and found.any():
         return _subject(found, "auto", name)
     reason = verdict.reason or "no clear subject: nothing is left of it once cleaned"
