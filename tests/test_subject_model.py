@@ -222,14 +222,14 @@ def test_the_zoomed_passes_see_square_crops(monkeypatch):
     s = find_subject(img)
     assert not s.fallback and _iou(s.mask, bar) > 0.8
     assert seen[0] == (H, W) and len(seen) == 2
-    side = seen[1][0]
-    assert seen[1] == (side, side) and side > W      # wider than the photo: padded
+    n = shipped_model().size                         # wider than the photo: padded, and
+    assert seen[1] == (n, n) and W > n               # built at the model's size, not its own
     seen.clear()
     box = (10, 100, 390, 200)
     s = find_subject(img, "rect", rect=box)
     assert s.mask.any() and not s.fallback
     assert seen[0] == (100 + 2 * 20, W)             # the box + 20% each side, cut by the photo
-    assert seen[1] == (418, 418)                     # its long side + 5% each side, squared
+    assert seen[1] == (n, n)                         # its long side + 5% each side (418 px)
 
 
 def test_thread_counts_give_the_same_bytes(chelsea):
