@@ -457,9 +457,6 @@ def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int 
     drawing = trace(photo, params, start, end, work_size, keep_filtered)
     drawing = _with_subject(replace(drawing, timings={**t, **drawing.timings}), subject,
                             model)
-    if drawing.subject.fallback and drawing.subject.method == "rect":
-        # nothing found in the rectangle: the whole photo, not the rectangle's frame drawn
-        drawing = replace(drawing, subject=_fallen_back(drawing.subject))
     puzzle = make_puzzle(drawing, level, dots, difficulty, tpl, title, page, seed,
                          orientation=orientation, subject=drawing.subject, jumps=jumps)
     if puzzle.subject.get("fallback") and not drawing.subject.fallback:
@@ -474,10 +471,14 @@ def _floats(xy):
 
 
 def _with_subject(drawing: Drawing, subject, model=None) -> Drawing:
-    """The drawing with its photo's subject found (timed as ``subject``)."""
+    """The drawing with its photo's subject found (timed as ``subject``); a rectangle with
+    nothing found in it falls back to the whole photo."""
     t = Timings()
     with t("subject"):
         found = photo_subject(drawing.photo, subject, model,
                               method=drawing.params.subject_method)
     drawing.timings.update(t)
+    if found.fallback and found.method == "rect":
+        # nothing found in the rectangle: the whole photo, not the rectangle's frame drawn
+        found = _fallen_back(found)
     return replace(drawing, subject=found)
