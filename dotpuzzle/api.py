@@ -30,7 +30,7 @@ from .params import Params
 from .puzzle.compose import (LINE_PER_DOT, _carrying, _fits, _line_stats, _outgrown,
                              _puzzle_line, _whole_photo, printed_subject, subject_drawing)
 from .results import edges_json, result_json, save_json, subject_json
-from .subject.zoo import resolve_model, shipped_model
+from .subject.zoo import check_model, resolve_model, shipped_model
 from .walk.path import find_path
 from .timing import Timings
 
@@ -173,6 +173,9 @@ def draw(photo, *, params: Params = Params(), work_size: int = 1024, level=None,
     drawing = replace(drawing, timings={**t, **drawing.timings})
     if subject_spec(subject)[0] != "all":
         drawing = _subject_traced(_with_subject(drawing, subject, model))
+        if drawing.subject.fallback:
+            # make's fallback: the whole photo (not a rectangle found empty drawn as a frame)
+            drawing = replace(drawing, subject=_fallen_back(drawing.subject))
     levels = list(range(1, params.levels + 1)) if level == "all" else [level]
     return drawing, [drawing.line(lv, seed) for lv in levels]
 
@@ -182,16 +185,27 @@ def _subject_traced(drawing: Drawing) -> Drawing:
     edges, their graph and walk (the paper's, as a whole photo's); a fallback's (the whole
     photo) is the drawing itself."""
     from .subject.contours import drawn_contours
-    if drawing.subject.mask.all():
+    if drawing.subject.mask.all() or drawing.subject.fallback:
         return drawing
     t = Timings()
     params = drawing.params
     chosen = drawn_contours(drawing.edges, drawing.subject.mask, params.outline_snap)
     graph = graph_from_edges(chosen, params, t)
+    if graph.n_edges == 0:      # its outline too small to draw (as make, the whole photo)
+        return replace(drawing, subject=replace(
+            drawing.subject, fallback=True, method="all",
+            reason="the subject is too small to draw its outline"))
     path = find_path(graph, params, *(drawing.ends or (None, None)), t)
     timings = {key: drawing.timings.get(key, 0.0) + t.get(key, 0.0)
                for key in {**drawing.timings, **t}}
     return replace(drawing, edges=chosen, contour_graph=graph, path=path, timings=timings)
+
+
+def _fallen_back(subject):
+    """A fallback ``subject`` (of its own mode, with its reason) as the whole photo."""
+    h, w = subject.mask.shape
+    whole = _whole_photo(h, w, subject.reason)
+    return replace(whole, mode=subject.mode, method="all")
 
 
 def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = None,
@@ -303,7 +317,12 @@ def photo_subject(photo: Photo, subject="auto", model=None, method: str = "model
         return find_subject(photo.image, "rect", rect=_subject_box(photo, value), **how)
     if mode == "mask" and isinstance(value, str):
         value = load_mask(value, photo.image.shape[:2])
-    return find_subject(photo.image, mode, mask=value, **how)
+    try:
+        return find_subject(photo.image, mode, mask=value, **how)
+    except UsageError as e:         # the API's mask is its subject option
+        if e.param != "mask":
+            raise
+        raise UsageError(e.message, param="subject") from None
 
 
 def _subject_box(photo: Photo, value):
@@ -350,6 +369,7 @@ def model_for(spec=None, subject="auto"):
         ``param="subject_model"``: an unknown name, a bad file, a download that failed or
         whose sha256 differs from the published one.
     """
+    check_model(spec)           # refused even where unused, as make refuses it
     if subject_spec(subject)[0] not in ("auto", "rect"):
         return None
     return resolve_model(spec)
@@ -451,10 +471,14 @@ def _floats(xy):
 
 
 def _with_subject(drawing: Drawing, subject, model=None) -> Drawing:
-    """The drawing with its photo's subject found (timed as ``subject``)."""
+    """The drawing with its photo's subject found (timed as ``subject``); a rectangle with
+    nothing found in it falls back to the whole photo."""
     t = Timings()
     with t("subject"):
         found = photo_subject(drawing.photo, subject, model,
                               method=drawing.params.subject_method)
     drawing.timings.update(t)
+    if found.fallback and found.method == "rect":
+        # nothing found in the rectangle: the whole photo, not the rectangle's frame drawn
+        found = _fallen_back(found)
     return replace(drawing, subject=found)

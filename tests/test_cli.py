@@ -478,6 +478,7 @@ def test_draw_of_a_subject_stays_within_its_box(small, tmp_path, capsys):
      "--subject 5000,5000,6000,6000: outside the photo (451x300 pixels)"),
     (["--subject", "1,2,3"], "--subject 1,2,3: expected auto, all, X0,Y0,X1,Y1 or a mask image"),
     (["--subject", "auto", "--subject-model", "OUT/none.onnx"], "--subject-model OUT/none.onnx"),
+    (["--subject", "all", "--subject-model", "nosuch"], "--subject-model nosuch: unknown model"),
 ])
 def test_draw_refuses_a_bad_subject_before_the_work(argv, said, small, tmp_path, capsys, no_work):
     argv = [str(a).replace("OUT", str(tmp_path)) for a in argv]
@@ -499,3 +500,61 @@ def test_draw_auto_that_falls_back_draws_the_whole_photo_and_says_so(small, tmp_
     assert err.count("\n") == 1 and "nothing stands out, so the whole photo is drawn" in err
     assert main(["draw", str(small), "-o", str(b), "--work-size", "300"]) == 0
     assert a.read_bytes() == b.read_bytes()
+
+
+@pytest.mark.parametrize("subject,said", [
+    ("0,0,8,8", "no subject found inside the rectangle, so the whole photo is drawn"),
+    ("443,292,451,300", "no subject found inside the rectangle, so the whole photo is drawn"),
+    ("0,0,20,20", "no subject found inside the rectangle, so the whole photo is drawn"),
+    ("MASK", "the subject is too small to draw its outline, so the whole photo is drawn"),
+])
+def test_draw_of_a_subject_too_small_draws_the_whole_photo_and_says_so(subject, said, small,
+                                                                       tmp_path, capsys):
+    """A rectangle with nothing found in it, or a subject whose outline is too small to draw
+    (make handles both): draw falls back to the whole photo, the same line as ``all``, and
+    says so in one line (not a rectangle's frame, not an internal error)."""
+    if subject == "MASK":
+        m = np.zeros((300, 451), np.uint8)
+        m[:3, :3] = 255
+        subject = tmp_path / "corner.png"
+        Image.fromarray(m).save(subject)
+    a, b = tmp_path / "a.svg", tmp_path / "b.svg"
+    rc, err = run(["draw", small, "-o", a, "--work-size", 256, "--subject", subject], capsys)
+    assert rc == 0, err
+    assert err.count("\n") == 1 and said in err, err
+    assert "the rectangle itself" not in err
+    rc, err = run(["draw", small, "-o", b, "--work-size", 256, "--subject", "all"], capsys)
+    assert rc == 0, err
+    assert a.read_bytes() == b.read_bytes()
+
+
+@pytest.mark.parametrize("command", ["draw", "make"])
+def test_a_mask_that_vanishes_at_the_working_size_is_refused_by_name(command, small, tmp_path,
+                                                                      capsys):
+    """A mask whose white is one photo pixel, gone once scaled to the working size: refused
+    in one line naming the file (not a --mask option there is not), no output."""
+    m = np.zeros((300, 451), np.uint8)
+    m[150, 200] = 255
+    mask = tmp_path / "dot.png"
+    Image.fromarray(m).save(mask)
+    out = tmp_path / ("l.svg" if command == "draw" else "p.pdf")
+    rc, err = run([command, small, "-o", out, "--work-size", 256, "--subject", mask], capsys)
+    assert rc == 2, err
+    assert err.startswith(f"dotpuzzle: {mask}: the mask's white area vanishes"), err
+    assert err.count("\n") == 1 and not out.exists()
+
+
+def test_make_of_a_rectangle_with_nothing_in_it_draws_the_whole_photo_as_it_says(small,
+                                                                                  tmp_path,
+                                                                                  capsys):
+    """make --subject X0,Y0,X1,Y1 where nothing is found: the whole photo's contours, as its
+    one line says (not the rectangle's frame), the JSON's subject the whole photo's."""
+    js = tmp_path / "p.json"
+    rc, err = run(["make", small, "-o", tmp_path / "p.pdf", "--work-size", 256, "--json", js,
+                   "--subject", "0,0,20,20", "-q"], capsys)
+    assert rc == 0, err
+    assert err.count("\n") == 1 and "the whole photo's most significant contours" in err, err
+    assert "the rectangle itself" not in err and "round the whole subject" in err
+    subject = json.loads(js.read_text())["subject"]
+    assert subject["fallback"] and subject["mode"] == "rect" and subject["method"] == "all"
+    assert subject["bbox"] == [0, 0, 451, 300]

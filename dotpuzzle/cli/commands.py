@@ -68,6 +68,17 @@ def _draw_level(text, levels):
                          value=text) from None
 
 
+def _draw_fallback(subject) -> str:
+    """draw's line when its subject fell back to the whole photo: why, by mode."""
+    return f"{subject.reason}, so the whole photo is drawn instead{_hint(subject.mode)}"
+
+
+def _hint(mode) -> str:
+    """What to do when a subject of ``mode`` fell back to the whole photo."""
+    return {"auto": "; --subject X0,Y0,X1,Y1 says where it is",
+            "rect": "; a rectangle round the whole subject may find it"}.get(mode, "")
+
+
 def cmd_draw(args):
     from .. import api, debug
     from ..drawing.render import save_line
@@ -82,8 +93,8 @@ def cmd_draw(args):
                                   keep_filtered=bool(args.debug_dir), subject=args.subject,
                                   subject_model=args.subject_model)
         if drawing.subject is not None and drawing.subject.fallback:
-            print(f"dotpuzzle: {args.photo}: {drawing.subject.reason}, so the whole photo is "
-                  "drawn instead; --subject X0,Y0,X1,Y1 says where it is", file=sys.stderr)
+            print(f"dotpuzzle: {args.photo}: {_draw_fallback(drawing.subject)}",
+                  file=sys.stderr)
         ph = drawing.photo
         panels = [drawing.to_source(ln.beziers.reshape(-1, 2)).reshape(-1, 4, 2)
                   for ln in lines]
@@ -145,7 +156,7 @@ def cmd_make(args):
             why = puzzle.subject["reason"]
             why = why if why.startswith("no clear subject") else f"no clear subject ({why})"
             print(f"dotpuzzle: {args.photo}: {why}, so the whole photo's most significant "
-                  "contours are drawn instead; --subject X0,Y0,X1,Y1 says where it is",
+                  f"contours are drawn instead{_hint(puzzle.subject.get('mode', 'auto'))}",
                   file=sys.stderr)
         t0 = time.perf_counter()
         save_pdf(puzzle, out)
