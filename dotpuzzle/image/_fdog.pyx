@@ -32,6 +32,20 @@ cdef inline float _clamp(float v, float lo, float hi) noexcept nogil:
     return hi if v > hi else v
 
 
+cdef inline void _set_out(const float[:, ::1] tx, const float[:, ::1] ty, Py_ssize_t y,
+                          float sgn, float* px, float* py, float* dx, float* dy,
+                          unsigned char* alive) noexcept nogil:
+    """Row y's curves set out: at their pixels, heading along (sgn 1) or against (-1) the
+    tangent; a pixel without a tangent has no curve."""
+    cdef Py_ssize_t x
+    for x in range(tx.shape[1]):
+        px[x] = <float>x
+        py[x] = <float>y
+        dx[x] = sgn * tx[y, x]
+        dy[x] = sgn * ty[y, x]
+        alive[x] = dx[x] != 0 or dy[x] != 0
+
+
 def etf_pass(const float[:, ::1] tx, const float[:, ::1] ty, const float[:, ::1] mag,
              float[:, ::1] ox, float[:, ::1] oy, Py_ssize_t radius, float eta, bint vertical,
              Py_ssize_t y0, Py_ssize_t y1):
@@ -248,7 +262,7 @@ def trace_flow(const float[:, ::1] tx, const float[:, ::1] ty, int32_t[:, :, ::1
     # the right and lower neighbours' offsets, none in a 1-column or 1-row image
     cdef Py_ssize_t sx = 1 if w > 1 else 0, sy = 1 if h > 1 else 0
     cdef Py_ssize_t xm = w - 1 - sx, ym = h - 1 - sy
-    cdef float sgn, nx, ny, cx, cy, ax, ay, bx, by, hx, hy, c0, c1, c2, c3, ux, uy, m2, rr
+    cdef float nx, ny, cx, cy, ax, ay, bx, by, hx, hy, c0, c1, c2, c3, ux, uy, m2, rr
     cdef float v0x, v0y, v1x, v1y, v2x, v2y, v3x, v3y
     cdef float *px, *py, *dx, *dy
     cdef unsigned char* alive
@@ -257,22 +271,12 @@ def trace_flow(const float[:, ::1] tx, const float[:, ::1] ty, int32_t[:, :, ::1
     if y1 <= y0 or w == 0:
         return
     with nogil:
-        px = _scratch(4 * w)
+        px = _scratch(5 * w)
         py = px + w; dx = px + 2 * w; dy = px + 3 * w
-        alive = <unsigned char*>malloc(w)
-        if alive == NULL:
-            free(px)
-            with gil:
-                raise MemoryError()
+        alive = <unsigned char*>(px + 4 * w)
         for y in range(y0, y1):
             for way in range(2):
-                sgn = 1.0 if way == 0 else -1.0
-                for x in range(w):
-                    px[x] = <float>x
-                    py[x] = <float>y
-                    dx[x] = sgn * tx[y, x]
-                    dy[x] = sgn * ty[y, x]
-                    alive[x] = dx[x] != 0 or dy[x] != 0
+                _set_out(tx, ty, y, 1.0 if way == 0 else -1.0, px, py, dx, dy, alive)
                 for s in range(steps):
                     ri = &idx[y, way * steps + s, 0]
                     rf = &frac[y, way * steps + s, 0]
@@ -312,7 +316,6 @@ def trace_flow(const float[:, ::1] tx, const float[:, ::1] ty, int32_t[:, :, ::1
                         rf[x] = <uint16_t>(<int32_t>(ax * <float>255 + <float>0.5)
                                            + 256 * <int32_t>(ay * <float>255 + <float>0.5))
         free(px)
-        free(alive)
 
 
 def trace_flow_rounded(const float[:, ::1] tx, const float[:, ::1] ty, int32_t[:, :, ::1] idx,
@@ -324,29 +327,19 @@ def trace_flow_rounded(const float[:, ::1] tx, const float[:, ::1] ty, int32_t[:
     cdef int way
     cdef float xlo = -0.5, xhi = <float>w - <float>0.5, yhi = <float>h - <float>0.5
     cdef float xmax = <float>(w - 1), ymax = <float>(h - 1)
-    cdef float sgn, nx, ny, ux, uy, sg
+    cdef float nx, ny, ux, uy, sg
     cdef float *px, *py, *dx, *dy
     cdef unsigned char* alive
     cdef int32_t* ri
     if y1 <= y0 or w == 0:
         return
     with nogil:
-        px = _scratch(4 * w)
+        px = _scratch(5 * w)
         py = px + w; dx = px + 2 * w; dy = px + 3 * w
-        alive = <unsigned char*>malloc(w)
-        if alive == NULL:
-            free(px)
-            with gil:
-                raise MemoryError()
+        alive = <unsigned char*>(px + 4 * w)
         for y in range(y0, y1):
             for way in range(2):
-                sgn = 1.0 if way == 0 else -1.0
-                for x in range(w):
-                    px[x] = <float>x
-                    py[x] = <float>y
-                    dx[x] = sgn * tx[y, x]
-                    dy[x] = sgn * ty[y, x]
-                    alive[x] = dx[x] != 0 or dy[x] != 0
+                _set_out(tx, ty, y, 1.0 if way == 0 else -1.0, px, py, dx, dy, alive)
                 for s in range(steps):
                     ri = &idx[y, way * steps + s, 0]
                     for x in range(w):
@@ -365,7 +358,6 @@ def trace_flow_rounded(const float[:, ::1] tx, const float[:, ::1] ty, int32_t[:
                         py[x] = ny
                         ri[x] = <int32_t>(iy * w + ix) if alive[x] else -1
         free(px)
-        free(alive)
 
 
 def integrate_samples(const float[:, ::1] f, const int32_t[:, :, ::1] idx,
