@@ -2,8 +2,9 @@
 
 :func:`find_subject` is the stage's entry point. In ``auto`` mode with ``method="model"`` (the
 default) a salient-object model (:mod:`.model`) gives the saliency of the whole photo, then of
-the square round the first mask's box, zoomed; their mean thresholded at 0.5 and cleaned is the mask, and the
-model's own confidence the verdict (:func:`.mask.judge_saliency`). In ``rect`` mode the model
+the square round the first mask's box, zoomed; their mean thresholded at 0.5 and cleaned,
+less its supports (:mod:`.supports`), is the mask, and the model's own confidence the verdict
+(:func:`.mask.judge_saliency`). In ``rect`` mode the model
 runs on the rectangle (cropped with a margin) and on the square round it, averaged. Without onnxruntime, or with
 ``method="saliency"``, the classical stage runs, on a small copy of the photo (320 pixels long
 side by default; the mask is scaled back up):
@@ -31,6 +32,7 @@ from ..image.lab import rgb_to_lab_planes
 from . import graphcut, model as learned, saliency
 from .mask import Verdict, clean_mask, judge, judge_saliency, resize_mask
 from .superpixels import superpixels
+from .supports import drop_supports
 from .zoo import SubjectModel, shipped_model
 
 MODES = ("auto", "rect", "mask", "all")
@@ -213,7 +215,9 @@ def model_mask(image: np.ndarray, model: SubjectModel, rect=None) -> tuple[np.nd
     size and in its own proportions, so its outline is finer), the two averaged (the zoomed
     pass counting 0 outside its square), thresholded at ``THRESHOLD`` and cleaned
     (:func:`.clean_mask`); judged by both passes' confidence together
-    (:func:`.judge_saliency`). ``rect``: the mean of the saliencies of the rectangle grown by
+    (:func:`.judge_saliency`); then its supports dropped (:func:`.supports.drop_supports`:
+    a long thin part the zoomed pass does not hold, which the first pass carries to the
+    frame, such as a perching bird's branch). ``rect``: the mean of the saliencies of the rectangle grown by
     ``RECT_MARGIN`` and of the square round it grown by ``RECT_SQUARE_MARGIN``, the mask
     inside the rectangle (the verdict is not used).
     """
@@ -239,7 +243,9 @@ def model_mask(image: np.ndarray, model: SubjectModel, rect=None) -> tuple[np.nd
     # texture can look sure where the whole photo's pass was sure of nothing (noise)
     both = (sal + zoomed) / 2
     found = clean_mask(both >= THRESHOLD)
-    return found, judge_saliency(both, found, peak, THRESHOLD)
+    # judged before the supports go: what the model was sure of, not what is kept of it
+    verdict = judge_saliency(both, found, peak, THRESHOLD)
+    return drop_supports(found, first, zoomed), verdict
 
 
 def _square_saliency(image, box, margin, model):
