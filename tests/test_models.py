@@ -191,6 +191,13 @@ def test_onnx_file_is_checked(tmp_path):
     zoo._file_model.cache_clear()
     with pytest.raises(UsageError, match="std must be above 0"):
         zoo.resolve_model(str(copy))
+    # a link to the file: its .json is looked for beside the link first
+    (tmp_path / "mine.json").unlink()
+    (tmp_path / "links").mkdir()
+    (tmp_path / "links" / "other.onnx").symlink_to(copy)
+    (tmp_path / "links" / "other.json").write_text(json.dumps({"mean": [0.25, 0.25, 0.25]}))
+    zoo._file_model.cache_clear()
+    assert zoo.resolve_model(str(tmp_path / "links" / "other.onnx")).mean == (0.25,) * 3
     bad = tmp_path / "bad.onnx"
     bad.write_bytes(b"\x00garbage" * 100)
     with pytest.raises(UsageError, match="not an ONNX model") as e:

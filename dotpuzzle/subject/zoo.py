@@ -310,7 +310,10 @@ def file_model(path) -> SubjectModel:
 @functools.lru_cache(maxsize=16)
 def _file_model(path: str, mtime_ns: int, size: int, given: str) -> SubjectModel:
     side = _input_side(path, given)
-    extra = _sidecar(Path(path).with_suffix(".json"), given)
+    # the .json beside the file as the user named it (a link's own folder), else beside
+    # the file it resolves to
+    beside = Path(given).with_suffix(".json")
+    extra = _sidecar(beside if beside.is_file() else Path(path).with_suffix(".json"), given)
     if side is None:
         side = extra.get("size", DYNAMIC_SIDE)
     elif "size" in extra and extra["size"] != side:
@@ -318,7 +321,7 @@ def _file_model(path: str, mtime_ns: int, size: int, given: str) -> SubjectModel
                          param="subject_model", value=given)
     digest = file_sha256(path)
     known = [m.name for m in KNOWN.values() if m.sha256 == digest]
-    return SubjectModel(known[0] if known else Path(path).stem, path, int(side),
+    return SubjectModel(known[0] if known else Path(given).stem, path, int(side),
                         extra.get("mean", IMAGENET_MEAN), extra.get("std", IMAGENET_STD),
                         digest)
 
