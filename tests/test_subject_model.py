@@ -255,4 +255,15 @@ def test_thread_counts_give_the_same_bytes(chelsea):
 def test_session_threads_follow_the_kernels_thread_count(monkeypatch, env, want):
     # a batch worker that sets one thread (NUMBA_NUM_THREADS=1) gets one ORT thread too
     monkeypatch.setenv("NUMBA_NUM_THREADS", env)
+    monkeypatch.setattr(model.os, "cpu_count", lambda: 8)
+    monkeypatch.setattr(model.os, "getloadavg", lambda: (0.0, 0.0, 0.0))
+    assert model.threads() == want
+
+
+@pytest.mark.parametrize("load, want", [(0.0, 2), (0.4, 2), (0.6, 1), (1.5, 1), (9.0, 1)])
+def test_session_threads_leave_a_busy_machine_one(monkeypatch, load, want):
+    # two cores: a second thread only when more than one and a half are free
+    monkeypatch.setenv("NUMBA_NUM_THREADS", "2")
+    monkeypatch.setattr(model.os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(model.os, "getloadavg", lambda: (load, 0.0, 0.0))
     assert model.threads() == want

@@ -17,6 +17,7 @@ it stays onnxruntime's default.
 from __future__ import annotations
 
 import functools
+import os
 
 import numpy as np
 from PIL import Image
@@ -31,8 +32,20 @@ MAX_THREADS = 2
 
 def threads() -> int:
     """The intra-op threads a session runs on: the image kernels' (``NUMBA_NUM_THREADS``, which
-    batch workers set to one each, else the usable cores), at most :data:`MAX_THREADS`."""
-    return max(1, min(MAX_THREADS, thread_count()))
+    batch workers set to one each, else the usable cores), at most :data:`MAX_THREADS`, and no
+    more than the cores the machine's load leaves free (at least one).
+
+    The network's many small operators each wait for all their threads: on a busy machine a
+    second thread waits for a core at every one of them (a load of 3 on 2 cores: 2.9 s for
+    the two runs on two threads, 1.7 s on one; idle, two threads take 0.55x one's time). The
+    outputs do not depend on the count (see the module's docstring)."""
+    n = max(1, min(MAX_THREADS, thread_count()))
+    try:
+        busy = os.getloadavg()[0]
+    except (AttributeError, OSError):        # no load average (Windows)
+        return n
+    free = int(os.cpu_count() or 1) - busy
+    return max(1, min(n, int(free + 0.5)))
 
 
 def available() -> bool:
