@@ -44,8 +44,9 @@ def _kernel_threads():
 def client():
     with cluster.connect("local", workers=2) as c:
         assert sorted(c.nthreads().values()) == [1, 1]
-        if "NUMBA_NUM_THREADS" not in os.environ:           # one thread per worker, and
-            assert set(c.run(_kernel_threads).values()) == {1}   # yet the pool's bytes
+        if not {"DOTPUZZLE_THREADS", "NUMBA_NUM_THREADS"} & set(os.environ):
+            # one thread per worker, and yet the pool's bytes
+            assert set(c.run(_kernel_threads).values()) == {1}
         yield c
 
 

@@ -77,9 +77,15 @@ def test_the_avx2_build_gives_the_bits_of_the_baseline_build(monkeypatch):
         assert a.tobytes() == b.tobytes()
 
 
-def test_the_thread_count_is_numba_num_threads_when_set(monkeypatch):
+def test_the_thread_count_is_dotpuzzle_threads_else_numba_num_threads(monkeypatch):
+    monkeypatch.delenv("DOTPUZZLE_THREADS", raising=False)
     monkeypatch.setenv("NUMBA_NUM_THREADS", "3")
     assert rows.thread_count() == 3
+    monkeypatch.setenv("DOTPUZZLE_THREADS", "5")        # ours wins
+    assert rows.thread_count() == 5
+    monkeypatch.setenv("DOTPUZZLE_THREADS", "many")     # not a number: the next one
+    assert rows.thread_count() == 3
+    monkeypatch.delenv("DOTPUZZLE_THREADS")
     monkeypatch.delenv("NUMBA_NUM_THREADS")
     assert rows.thread_count() == len(os.sched_getaffinity(0))
 

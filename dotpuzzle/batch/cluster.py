@@ -78,15 +78,16 @@ def _sigint_ignored():
 
 def worker_env() -> dict:
     """The environment of a local cluster's workers: the engine's image kernels on one thread
-    each, as the workers are one per core (unless ``NUMBA_NUM_THREADS``, the name the kernels
-    kept from when they were numba's, is set already; image/rows.py).
+    each, as the workers are one per core (unless ``DOTPUZZLE_THREADS`` or
+    ``NUMBA_NUM_THREADS`` is set already; image/rows.py).
 
     On 2 cores, 2 workers whose kernels each took a thread per core spent 3.2 s of CPU per
     puzzle (the threads spinning against each other), against 2.3 s on one thread each
     (docs/benchmarks.md, section 13). The bytes are the same: the kernels' threads share out
     rows of pixels, each pixel computed on its own.
     """
-    return {} if "NUMBA_NUM_THREADS" in os.environ else {"NUMBA_NUM_THREADS": "1"}
+    from ..image.rows import THREADS_ENV
+    return {} if any(name in os.environ for name in THREADS_ENV) else {THREADS_ENV[0]: "1"}
 
 
 def _local_cluster(workers):

@@ -20,13 +20,18 @@ import os
 import threading
 
 
+#: The environment variables that set the kernels' thread count, the first one set winning:
+#: ours, and numba's name, which users and scripts set when these kernels were numba's
+THREADS_ENV = ("DOTPUZZLE_THREADS", "NUMBA_NUM_THREADS")
+
+
 def thread_count() -> int:
-    """How many threads the kernels use: ``NUMBA_NUM_THREADS`` if set (the name batch workers
-    and users already set, from when these kernels were numba's), else one per core this
-    process may run on."""
-    value = os.environ.get("NUMBA_NUM_THREADS", "")
-    if value.strip().isdigit():
-        return max(1, int(value))
+    """How many threads the kernels use: ``DOTPUZZLE_THREADS`` if set (or, failing it,
+    ``NUMBA_NUM_THREADS``), else one per core this process may run on."""
+    for name in THREADS_ENV:
+        value = os.environ.get(name, "").strip()
+        if value.isdigit():
+            return max(1, int(value))
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:                  # no sched_getaffinity (macOS, Windows)

@@ -31,7 +31,7 @@ MAX_THREADS = 2
 
 
 def threads() -> int:
-    """The intra-op threads a session runs on: the image kernels' (``NUMBA_NUM_THREADS``, which
+    """The intra-op threads a session runs on: the image kernels' (``DOTPUZZLE_THREADS``, which
     batch workers set to one each, else the usable cores), at most :data:`MAX_THREADS`, and no
     more than the cores the machine's load leaves free (at least one).
 
