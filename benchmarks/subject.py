@@ -24,6 +24,10 @@
   way tried to put its outline on the photo's edges (thresholds, He et al.'s guided filter,
   GrabCut's pixel iterations with the saliency as prior, a flipped copy, the zoomed second
   pass): mean IoU, count >= 0.5 and boundary F, tune | held out | all.
+- ``--supports``: instead, the same table for the evening's round (docs/subject.md,
+  2026-12-24): the stage with and without its supports dropped, the rule without its frame
+  condition, and the core's zoomed pass (the square round the opening's largest piece)
+  instead of the stage's square pass (one more model run a photo).
 - ``--candidates``: instead, the study of docs/subject.md's third round on the photos with
   ground truth: several candidate masks per photo (today's cut; GrabCut seeded at 0.7 and 1.4
   x Otsu; GrabCut in the middle 90% and 70% rectangles, with and without the saliency prior;
@@ -50,8 +54,11 @@ from skimage.morphology import convex_hull_image
 from dotpuzzle.image.lab import rgb_to_lab_planes
 from dotpuzzle.image.load import load_photo
 from dotpuzzle.subject import find_subject, graphcut, subject_mask
+from dotpuzzle.subject import supports
 from dotpuzzle.subject.find import (BOX_MARGIN, THRESHOLD, ZOOM_MARGIN, _box_around, _grown,
-                                    _shrink, _threshold, model_mask, saliency_map)
+                                    _shrink, _square_saliency, _threshold, model_mask,
+                                    saliency_map)
+from dotpuzzle.subject.supports import drop_supports
 from dotpuzzle.subject.zoo import resolve_model, shipped_model
 from dotpuzzle.subject.guided import guided_filter
 from dotpuzzle.subject.mask import clean_mask, judge, resize_mask
@@ -125,6 +132,8 @@ def main(argv=None):
     ap.add_argument("-v", action="store_true", help="one line a photo")
     ap.add_argument("--candidates", action="store_true", help="the candidate-selection study")
     ap.add_argument("--rect-margin", type=float, help="rect mode: the true box + this share")
+    ap.add_argument("--supports", action="store_true",
+                    help="the supports study (IoU and boundary F per candidate)")
     ap.add_argument("--refinements", action="store_true",
                     help="the model's refinements study (IoU and boundary F per candidate)")
     args = ap.parse_args(argv)
@@ -136,6 +145,8 @@ def main(argv=None):
         return candidate_study(photos, args.truth)
     if args.refinements:
         return refinement_study(photos, args.truth)
+    if args.supports:
+        return refinement_study(photos, args.truth, supports_candidates)
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
     ious, fallbacks, thumbs, times = {}, [], [], []
@@ -436,15 +447,46 @@ def _largest(m):
     return pieces == sizes.argmax()
 
 
-def refinement_study(photos, truth_dir):
-    """Print mean IoU, count >= 0.5 and boundary F of each refinement (tune | held out | all)."""
+def supports_candidates(image):
+    """The candidate masks of the supports study, by name (the stage's two passes, then the
+    masks made from them)."""
+    model = shipped_model()
+    sal = model_saliency(image, model)
+    first = clean_mask(sal >= THRESHOLD)
+    if not first.any():
+        return {}
+    ys, xs = np.nonzero(first)
+    zoomed = _square_saliency(image, (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1),
+                              ZOOM_MARGIN, model)
+    found = clean_mask((sal + zoomed) / 2 >= THRESHOLD)
+    h, w = found.shape
+    scale = min(1.0, supports.SIZE / max(h, w))
+    shape = (max(1, round(h * scale)), max(1, round(w * scale)))
+    small = supports._small(first, shape)
+    body = supports._opened(small, supports.CORE * ndi.distance_transform_edt(
+        np.pad(small, 1)).max())
+    ys, xs = np.nonzero(_largest(body))
+    core = (xs.min() / scale, ys.min() / scale, (xs.max() + 1) / scale, (ys.max() + 1) / scale)
+    cored = _square_saliency(image, core, ZOOM_MARGIN, model)
+    return {"the stage before (whole photo + square + 15%)": found,
+            "its supports dropped (the stage now)": drop_supports(found, first, zoomed),
+            "supports dropped anywhere (no frame condition)": drop_supports(
+                found, np.ones_like(first), zoomed),
+            "the core's square pass instead of the square pass": clean_mask(
+                (sal + cored) / 2 >= THRESHOLD)}
+
+
+def refinement_study(photos, truth_dir, candidates=None):
+    """Print mean IoU, count >= 0.5 and boundary F of each refinement (tune | held out | all),
+    or of each of ``candidates(image)``'s masks."""
+    candidates = candidates or refinements
     rows = {}
     for path in photos:
         truth = truth_dir / f"{path.stem}.png"
         if not truth.exists():
             continue
         gt = np.asarray(Image.open(truth).convert("L")) >= 128
-        for name, m in refinements(load_photo(path).image).items():
+        for name, m in candidates(load_photo(path).image).items():
             m = _at(m.astype(np.uint8) * 255, gt.shape[::-1]) >= 128
             rows.setdefault(name, {})[path.stem] = (_iou(m, gt), boundary_f(m, gt))
     for name, per in rows.items():
