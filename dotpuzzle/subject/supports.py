@@ -25,7 +25,7 @@ CORE = 0.5
 LONG = 3.0
 #: ... and held by the zoomed pass where that pass is >= 0.5 over at least this share of it
 #: (not tuned: on the 40 val masks 42049's two branch pieces hold 0, the 6 other long parts
-#: reaching the frame, legs, tails and arms of the subject, 0.75-1)
+#: reaching the frame, all parts of the true subject, 0.75-1)
 HELD = 0.5
 #: Long side of the copy the opening is computed on, pixels (the masks' parts, not their
 #: edges, are what it judges)
