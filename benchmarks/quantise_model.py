@@ -115,7 +115,7 @@ def _in_chunks(collect, n=4):
 
 
 def quantise(source: str, out: str, inputs, method="minmax", symmetric=False, ops=QUANTISED_OPS,
-             float_nodes=FLOAT_NODES, reduce_range=False):
+             float_nodes=FLOAT_NODES, reduce_range=False, extra=None):
     """Write the static QDQ int8 quantisation of ``source`` to ``out``, calibrated on ``inputs``."""
     from onnxruntime.quantization import (CalibrationMethod, QuantFormat, QuantType,
                                           quantize_static)
@@ -143,7 +143,7 @@ def quantise(source: str, out: str, inputs, method="minmax", symmetric=False, op
                         reduce_range=reduce_range, nodes_to_exclude=list(float_nodes),
                         op_types_to_quantize=sorted(ops),
                         extra_options={"ActivationSymmetric": symmetric,
-                                       "CalibTensorRangeSymmetric": symmetric})
+                                       "CalibTensorRangeSymmetric": symmetric, **(extra or {})})
 
 
 def _one_run(sess, x):
