@@ -261,3 +261,14 @@ def test_subdivision_points_every_h_and_lengths():
 def test_path_search_is_still_accepted_by_its_old_name():
     assert Params().replace_from_strings({"fleury": "classic"}).path_search == "classic"
     assert Params().replace_from_strings({"path_search": "hierholzer"}).path_search == "hierholzer"
+
+
+def test_the_walks_lengths_do_not_depend_on_where_arrays_lie(chelsea_drawing):
+    # numpy's sum of the same float64 values can differ in the last bit with the array's
+    # alignment in memory; a process's repeated walks of one graph gave two walk_lengths
+    from dotpuzzle.timing import Timings
+    seen = [find_path(chelsea_drawing.contour_graph, chelsea_drawing.params, None, None,
+                      Timings()).stats for _ in range(6)]
+    assert all(s == seen[0] for s in seen)
+    assert seen[0]["walk_length"] == pytest.approx(
+        float(np.sum(chelsea_drawing.path.graph.lengths)), rel=1e-12)

@@ -7,6 +7,8 @@ chooses the two ends that leave the least to retrace, the upper one becoming the
 """
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -104,9 +106,11 @@ def find_path(graph: Graph, params: Params = Params(), start=None, end=None,
         "graph_vertices": int(graph.n_vertices),
         "duplicate_edges": int(np.sum(g.dup_of >= 0)),
         "auxiliary_edges": int(np.sum(g.aux)),
-        "auxiliary_length": float(lengths[g.aux].sum()),
-        "walk_length": float(lengths.sum()),
-        "walk_retraced_length": float(lengths[g.dup_of >= 0].sum()),
+        # fsum: numpy's sum of the same values can differ in the last bit with where the
+        # array lies in memory (its SIMD loops), which made a process's traces differ
+        "auxiliary_length": math.fsum(lengths[g.aux]),
+        "walk_length": math.fsum(lengths),
+        "walk_retraced_length": math.fsum(lengths[g.dup_of >= 0]),
         "removed_edges": eu.removed_edges,
     }
     return EulerPath(graph=g, walk=walk, eulerized=eu, stats=stats)
