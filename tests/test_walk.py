@@ -263,12 +263,14 @@ def test_path_search_is_still_accepted_by_its_old_name():
     assert Params().replace_from_strings({"path_search": "hierholzer"}).path_search == "hierholzer"
 
 
-def test_the_walks_lengths_do_not_depend_on_where_arrays_lie(chelsea_drawing):
-    # numpy's sum of the same float64 values can differ in the last bit with the array's
-    # alignment in memory; a process's repeated walks of one graph gave two walk_lengths
+def test_repeated_walks_of_one_graph_are_the_same_edges_in_the_same_order(chelsea_drawing):
+    # rustworkx's matching comes as a set whose order changes from call to call: the
+    # auxiliary edges were added in another order each time (the same walk, but edge ids,
+    # and numpy's sums of the lengths, differed)
     from dotpuzzle.timing import Timings
-    seen = [find_path(chelsea_drawing.contour_graph, chelsea_drawing.params, None, None,
-                      Timings()).stats for _ in range(6)]
-    assert all(s == seen[0] for s in seen)
-    assert seen[0]["walk_length"] == pytest.approx(
-        float(np.sum(chelsea_drawing.path.graph.lengths)), rel=1e-12)
+    paths = [find_path(chelsea_drawing.contour_graph, chelsea_drawing.params, None, None,
+                       Timings()) for _ in range(5)]
+    for p in paths[1:]:
+        assert p.stats == paths[0].stats
+        for name in ("u", "v", "lengths"):
+            assert getattr(p.graph, name).tobytes() == getattr(paths[0].graph, name).tobytes()

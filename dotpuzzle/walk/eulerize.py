@@ -144,8 +144,10 @@ def _match(graph, m, odd, params, free_ends):
     a, b, cost, direct = _lightest_per_pair(a[ok], b[ok], cost[ok], direct[ok])
     is_direct = {(int(x), int(y)): bool(z) for x, y, z in zip(a, b, direct)}
     pairs, ends, matched = [], [], set()
-    for x, y in _max_weight_matching(n, a, b, cost, free_ends):
-        x, y = min(x, y), max(x, y)
+    # rustworkx gives the matching as a set, in an order (and each pair's way round) that
+    # changes from call to call: sorted, the edges are added in one order every time
+    for x, y in sorted((min(p), max(p)) for p in _max_weight_matching(n, a, b, cost,
+                                                                       free_ends)):
         matched |= {x, y}
         if y >= n:
             ends.append(int(odd[x]))

@@ -106,8 +106,7 @@ def find_path(graph: Graph, params: Params = Params(), start=None, end=None,
         "graph_vertices": int(graph.n_vertices),
         "duplicate_edges": int(np.sum(g.dup_of >= 0)),
         "auxiliary_edges": int(np.sum(g.aux)),
-        # fsum: numpy's sum of the same values can differ in the last bit with where the
-        # array lies in memory (its SIMD loops), which made a process's traces differ
+        # fsum: exact, so the sums do not depend on the edges' order either
         "auxiliary_length": math.fsum(lengths[g.aux]),
         "walk_length": math.fsum(lengths),
         "walk_retraced_length": math.fsum(lengths[g.dup_of >= 0]),
