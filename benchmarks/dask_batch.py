@@ -153,7 +153,7 @@ def main(argv=None):
         jobs = collect_jobs([src], defaults=Job(photo="", work_size=a.work_size))
         out = lambda name: os.path.join(tmp, name)  # noqa: E731
         pool = _run("process pool", jobs, out("pool"), a.workers, jobs_n=a.workers)
-        with _environ(NUMBA_NUM_THREADS=str(os.cpu_count())):     # as the pool's workers
+        with _environ(DOTPUZZLE_THREADS=str(os.cpu_count())):     # as the pool's workers
             dask = _run("Dask LocalCluster", jobs, out("dask"), a.workers, scheduler="local",
                         jobs_n=a.workers)
         same = pool["pdfs"] == dask["pdfs"] and pool["book"] == dask["book"]
@@ -162,9 +162,9 @@ def main(argv=None):
         # numba's kernels on a thread per core in each worker (numba's default), then on
         # one thread in each single-threaded worker (the local cluster's default)
         cores = str(os.cpu_count())
-        scaling = [_warm(jobs, out(f"dask{w}"), w, NUMBA_NUM_THREADS=cores)
+        scaling = [_warm(jobs, out(f"dask{w}"), w, DOTPUZZLE_THREADS=cores)
                    for w in range(1, a.workers + 1)]
-        scaling.append(_warm(jobs, out("dask-nt1"), a.workers, NUMBA_NUM_THREADS="1"))
+        scaling.append(_warm(jobs, out("dask-nt1"), a.workers, DOTPUZZLE_THREADS="1"))
         same = all(r["pdfs"] == pool["pdfs"] for r in scaling)
         print(f"\nsame PDFs on every cluster as on the pool: {'yes' if same else 'NO'}")
         print()

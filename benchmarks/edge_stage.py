@@ -79,10 +79,10 @@ def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--base", help="the dotpuzzle folder of the version to compare with")
     ap.add_argument("--rounds", type=int, default=5)
-    ap.add_argument("--threads", type=int, help="NUMBA_NUM_THREADS for both (default: unset)")
+    ap.add_argument("--threads", type=int, help="DOTPUZZLE_THREADS for both (default: unset)")
     a = ap.parse_args(argv)
     if a.threads:
-        os.environ["NUMBA_NUM_THREADS"] = str(a.threads)
+        os.environ["DOTPUZZLE_THREADS"] = str(a.threads)
     import dotpuzzle
     from dotpuzzle.image import edges as new
     versions = {"new": new}
@@ -103,7 +103,7 @@ def main(argv=None):
     names = [n for n, _ in steps(new, image, dotpuzzle.Params())[0]]
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"# {a.rounds} rounds, load average {load:.1f} at the end, threads "
-          f"{os.environ.get('NUMBA_NUM_THREADS', 'one per core')}")
+          f"{os.environ.get('DOTPUZZLE_THREADS', 'one per core')}")
     head = "| step |" + "".join(f" {v} wall s | {v} CPU s |" for v in versions)
     if a.base:
         head += " wall new / base | CPU new / base |"

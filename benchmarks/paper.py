@@ -16,7 +16,7 @@ line, not a pipeline. Rows of the edge stage run on the first ``--rows-limit`` p
 Figures of the level-n line (every contour): segments (thinned, classified; and how many in
 each level, the table "segments per level"), retraced length (drawn duplicates, photo px),
 auxiliary length (the drawn connections, photo px), curls and cusps, and the CPU seconds of
-each stage (one thread: ``NUMBA_NUM_THREADS=1`` unless set, so a loaded machine slows the wall
+each stage (one thread: ``DOTPUZZLE_THREADS=1`` unless set, so a loaded machine slows the wall
 clock, not these). With ``--gt`` and ``--scorer`` (/work/shared/tools/boundary_f.py or the
 like), the BSDS F (ODS / OIS) of the classified segments (levels as strengths, as
 benchmarks/bsds.py) and of the level-n line drawn 1 px wide. Prints Markdown tables.
@@ -32,7 +32,7 @@ import sys
 import tempfile
 import time
 
-os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+os.environ.setdefault("DOTPUZZLE_THREADS", "1")
 
 import numpy as np                                       # noqa: E402
 from PIL import Image, ImageDraw                         # noqa: E402

@@ -353,7 +353,7 @@ def speed_table(tmp, runs, first_runs=1):
     out = os.path.join(tmp, "speed.pdf")
     print("## Speed of make on 1 MP photos (1155x866, work size 1024x768)\n")
     print(f"Load average at the start: {os.getloadavg()[0]:.1f}; "
-          f"NUMBA_NUM_THREADS={os.environ.get('NUMBA_NUM_THREADS', 'unset')}\n")
+          f"DOTPUZZLE_THREADS={os.environ.get('DOTPUZZLE_THREADS', 'unset')}\n")
     print("| photo | run | CPU s (median) | wall s (median) | yardstick CPU s | CPU / yardstick |")
     print("|---|---|---:|---:|---:|---:|")
     for name, path in paths.items():

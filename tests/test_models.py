@@ -197,7 +197,16 @@ def test_onnx_file_is_checked(tmp_path):
     (tmp_path / "links" / "other.onnx").symlink_to(copy)
     (tmp_path / "links" / "other.json").write_text(json.dumps({"mean": [0.25, 0.25, 0.25]}))
     zoo._file_model.cache_clear()
+    linked = zoo.resolve_model(str(tmp_path / "links" / "other.onnx"))
+    assert linked.mean == (0.25,) * 3 and linked.name == "u2netp"      # known by its sha256
+    # the link's .json wins over the one beside the file it resolves to
+    (tmp_path / "mine.json").write_text(json.dumps({"mean": [0.75, 0.75, 0.75]}))
+    zoo._file_model.cache_clear()
     assert zoo.resolve_model(str(tmp_path / "links" / "other.onnx")).mean == (0.25,) * 3
+    (tmp_path / "links" / "other.json").unlink()
+    zoo._file_model.cache_clear()
+    assert zoo.resolve_model(str(tmp_path / "links" / "other.onnx")).mean == (0.75,) * 3
+    (tmp_path / "mine.json").unlink()
     bad = tmp_path / "bad.onnx"
     bad.write_bytes(b"\x00garbage" * 100)
     with pytest.raises(UsageError, match="not an ONNX model") as e:

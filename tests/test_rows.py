@@ -105,3 +105,16 @@ def test_the_avx2_check_agrees_with_the_cpus_flags():
     flags = [line.split(":", 1)[1].split() for line in open("/proc/cpuinfo")
              if line.startswith("flags")]
     assert rows._has_avx2() == ("avx2" in flags[0] if flags else False)
+
+
+@pytest.mark.parametrize("env, want", [({}, {"DOTPUZZLE_THREADS": "1"}),
+                                       ({"DOTPUZZLE_THREADS": "3"}, {}),
+                                       ({"NUMBA_NUM_THREADS": "2"}, {}),
+                                       ({"DOTPUZZLE_THREADS": "many"}, {"DOTPUZZLE_THREADS": "1"})])
+def test_cluster_workers_get_one_thread_unless_a_count_is_set(monkeypatch, env, want):
+    from dotpuzzle.batch.cluster import worker_env
+    for name in rows.THREADS_ENV:
+        monkeypatch.delenv(name, raising=False)
+    for name, value in env.items():
+        monkeypatch.setenv(name, value)
+    assert worker_env() == want

@@ -253,8 +253,9 @@ def test_thread_counts_give_the_same_bytes(chelsea):
 
 @pytest.mark.parametrize("env, want", [("1", 1), ("64", model.MAX_THREADS)])
 def test_session_threads_follow_the_kernels_thread_count(monkeypatch, env, want):
-    # a batch worker that sets one thread (NUMBA_NUM_THREADS=1) gets one ORT thread too
-    monkeypatch.setenv("NUMBA_NUM_THREADS", env)
+    # a batch worker that sets one thread (DOTPUZZLE_THREADS=1) gets one ORT thread too
+    monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
+    monkeypatch.setenv("DOTPUZZLE_THREADS", env)
     monkeypatch.setattr(model.os, "cpu_count", lambda: 8)
     monkeypatch.setattr(model.os, "getloadavg", lambda: (0.0, 0.0, 0.0))
     assert model.threads() == want
@@ -262,8 +263,21 @@ def test_session_threads_follow_the_kernels_thread_count(monkeypatch, env, want)
 
 @pytest.mark.parametrize("load, want", [(0.0, 2), (0.4, 2), (0.6, 1), (1.5, 1), (9.0, 1)])
 def test_session_threads_leave_a_busy_machine_one(monkeypatch, load, want):
-    # two cores: a second thread only when more than one and a half are free
-    monkeypatch.setenv("NUMBA_NUM_THREADS", "2")
+    # two cores: a second thread only when at least one and a half are free
+    monkeypatch.setenv("DOTPUZZLE_THREADS", "2")
     monkeypatch.setattr(model.os, "cpu_count", lambda: 2)
     monkeypatch.setattr(model.os, "getloadavg", lambda: (load, 0.0, 0.0))
     assert model.threads() == want
+
+
+@pytest.mark.parametrize("how", ["missing", "fails"])
+def test_session_threads_without_a_load_average(monkeypatch, how):
+    # Windows has no os.getloadavg; where it fails (OSError) the cores decide alone
+    monkeypatch.setenv("DOTPUZZLE_THREADS", "2")
+    if how == "missing":
+        monkeypatch.delattr(model.os, "getloadavg")
+    else:
+        def fails():
+            raise OSError("no load average")
+        monkeypatch.setattr(model.os, "getloadavg", fails)
+    assert model.threads() == 2

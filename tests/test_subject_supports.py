@@ -68,8 +68,26 @@ def test_the_stage_drops_the_branch(monkeypatch):
         sal = sal.astype(np.float32)
         return (sal, 0.99) if peak else sal
     monkeypatch.setattr(model, "model_saliency", fake)
+    judged = []
+    real_judge = find.judge_saliency
+    monkeypatch.setattr(find, "judge_saliency",
+                        lambda sal, mask, *a: judged.append(mask) or real_judge(sal, mask, *a))
     s = find_subject(img)
     assert not s.fallback and s.method == "model:u2netp"
+    assert judged[-1][BAR].mean() > 0.9                  # judged with the branch still on
     assert _iou(s.mask, DISC) > 0.95
     monkeypatch.setattr(find, "drop_supports", lambda mask, first, zoomed: mask)
     assert _iou(find_subject(img).mask, DISC) < 0.85             # the branch without the rule
+
+
+def test_a_flat_support_leaves_no_hair_behind():
+    """The parts are found on a small copy: where a level bar's edge covers less than half a
+    small pixel, its full-size rows once stayed as a line one or two pixels thick along it."""
+    h, w = 1000, 1500
+    mask = np.zeros((h, w), bool)
+    mask[333:666, 375:750] = True
+    body = mask.copy()
+    mask[500:517, :375] = True
+    out = drop_supports(mask, mask, body.astype(np.float32))
+    assert not out[:, :370].any()
+    assert out[body].mean() > 0.99

@@ -87,7 +87,8 @@ def worker_env() -> dict:
     rows of pixels, each pixel computed on its own.
     """
     from ..image.rows import THREADS_ENV
-    return {} if any(name in os.environ for name in THREADS_ENV) else {THREADS_ENV[0]: "1"}
+    chosen = any(os.environ.get(name, "").strip().isdigit() for name in THREADS_ENV)
+    return {} if chosen else {THREADS_ENV[0]: "1"}
 
 
 def _local_cluster(workers):

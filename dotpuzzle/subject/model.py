@@ -33,12 +33,16 @@ MAX_THREADS = 2
 def threads() -> int:
     """The intra-op threads a session runs on: the image kernels' (``DOTPUZZLE_THREADS``, which
     batch workers set to one each, else the usable cores), at most :data:`MAX_THREADS`, and no
-    more than the cores the machine's load leaves free (at least one).
+    more than the cores the machine's 1-minute load average leaves free, rounded (at least
+    one: two threads on two cores take a load of at most 0.5). Decided when a process makes
+    its session (:func:`session`), so a server keeps its first request's count.
 
     The network's many small operators each wait for all their threads: on a busy machine a
     second thread waits for a core at every one of them (a load of 3 on 2 cores: 2.9 s for
     the two runs on two threads, 1.7 s on one; idle, two threads take 0.55x one's time). The
-    outputs do not depend on the count (see the module's docstring)."""
+    outputs do not depend on the count (see the module's docstring; checked for the shipped
+    model: a model given with ``--subject-model`` whose operators did depend on it would give
+    other bytes on a busy machine)."""
     n = max(1, min(MAX_THREADS, thread_count()))
     try:
         busy = os.getloadavg()[0]

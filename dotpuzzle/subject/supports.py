@@ -102,6 +102,9 @@ def drop_supports(mask: np.ndarray, first: np.ndarray, zoomed: np.ndarray,
                    and sure[where][piece].mean() < held)
     if not drop.any():
         return mask
-    gone = np.asarray(Image.fromarray(drop[parts].astype(np.uint8) * 255)
+    # grown by a small pixel into the background first: where a support's edge covers less
+    # than half of a small pixel, its full-size rows would be left as a hair along it
+    grown = ndi.binary_dilation(drop[parts], _EIGHT, mask=~body)
+    gone = np.asarray(Image.fromarray(grown.astype(np.uint8) * 255)
                       .resize((w, h), Image.NEAREST)) > 0
     return clean_mask(mask & ~gone)

@@ -284,12 +284,13 @@ def file_model(path) -> SubjectModel:
     path : str
         An ``.onnx`` file with exactly one input of shape 1x3xHxW (H = W, or dynamic) that
         onnxruntime loads. A ``FILE.json`` beside it may give ``mean``, ``std`` (three
-        numbers each, of values in [0, 1]) and, for a dynamic input, ``size``.
+        numbers each, of values in [0, 1]) and, for a dynamic input, ``size``: beside the
+        path as given (a link's own folder), else beside the file it resolves to.
 
     Returns
     -------
     SubjectModel
-        Named by its file's stem, or by the known model whose sha256 it has.
+        Named by the given path's stem, or by the known model whose sha256 it has.
 
     Raises
     ------
