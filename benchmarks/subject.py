@@ -459,12 +459,7 @@ def supports_candidates(image):
     zoomed = _square_saliency(image, (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1),
                               ZOOM_MARGIN, model)
     found = clean_mask((sal + zoomed) / 2 >= THRESHOLD)
-    h, w = found.shape
-    scale = min(1.0, supports.SIZE / max(h, w))
-    shape = (max(1, round(h * scale)), max(1, round(w * scale)))
-    small = supports._small(first, shape)
-    body = supports._opened(small, supports.CORE * ndi.distance_transform_edt(
-        np.pad(small, 1)).max())
+    _, body, _, scale = supports.mask_body(first)
     ys, xs = np.nonzero(_largest(body))
     core = (xs.min() / scale, ys.min() / scale, (xs.max() + 1) / scale, (ys.max() + 1) / scale)
     cored = _square_saliency(image, core, ZOOM_MARGIN, model)

@@ -49,6 +49,28 @@ def _opened(mask, radius):
     return ndi.distance_transform_edt(~inner) <= radius
 
 
+def mask_body(mask: np.ndarray, core: float = CORE, size: int = SIZE):
+    """A mask's body: its copy of long side ``size`` (at most its own), and that copy's
+    opening by a disc of ``core`` times its largest inscribed radius.
+
+    Returns
+    -------
+    small, body : ndarray of bool
+        The small copy and its opening.
+    radius : float
+        The disc's radius, small pixels.
+    scale : float
+        The small copy's size over the mask's.
+    """
+    h, w = mask.shape
+    scale = min(1.0, size / max(h, w))
+    small = _small(mask, (max(1, round(h * scale)), max(1, round(w * scale))))
+    if not small.any():
+        return small, small, 0.0, scale
+    radius = core * ndi.distance_transform_edt(np.pad(small, 1)).max()
+    return small, _opened(small, radius), radius, scale
+
+
 def drop_supports(mask: np.ndarray, first: np.ndarray, zoomed: np.ndarray,
                   core: float = CORE, long: float = LONG, held: float = HELD,
                   size: int = SIZE) -> np.ndarray:
@@ -79,13 +101,10 @@ def drop_supports(mask: np.ndarray, first: np.ndarray, zoomed: np.ndarray,
         (:func:`.clean_mask`).
     """
     h, w = mask.shape
-    scale = min(1.0, size / max(h, w))
-    shape = (max(1, round(h * scale)), max(1, round(w * scale)))
-    small = _small(mask, shape)
+    small, body, radius, _ = mask_body(mask, core, size)
     if not small.any():
         return mask
-    radius = core * ndi.distance_transform_edt(np.pad(small, 1)).max()
-    body = _opened(small, radius)
+    shape = small.shape
     parts, n = ndi.label(small & ~body, _EIGHT)
     if n == 0:
         return mask
