@@ -261,3 +261,16 @@ def test_subdivision_points_every_h_and_lengths():
 def test_path_search_is_still_accepted_by_its_old_name():
     assert Params().replace_from_strings({"fleury": "classic"}).path_search == "classic"
     assert Params().replace_from_strings({"path_search": "hierholzer"}).path_search == "hierholzer"
+
+
+def test_repeated_walks_of_one_graph_are_the_same_edges_in_the_same_order(chelsea_drawing):
+    # rustworkx's matching comes as a set whose order changes from call to call: the
+    # auxiliary edges were added in another order each time (the same walk, but edge ids,
+    # and numpy's sums of the lengths, differed)
+    from dotpuzzle.timing import Timings
+    paths = [find_path(chelsea_drawing.contour_graph, chelsea_drawing.params, None, None,
+                       Timings()) for _ in range(5)]
+    for p in paths[1:]:
+        assert p.stats == paths[0].stats
+        for name in ("u", "v", "lengths"):
+            assert getattr(p.graph, name).tobytes() == getattr(paths[0].graph, name).tobytes()
