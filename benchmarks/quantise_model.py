@@ -4,6 +4,7 @@
                                       [--method minmax|entropy|percentile] [--symmetric]
                                       [--ops Conv,...] [--float-nodes A,B]
   python benchmarks/quantise_model.py --time FILE.onnx [--runs 15]
+  (--cache FILE.npy keeps the calibration inputs between runs)
 
 - ``--photos``: calibration photos (``ID.jpg``/``.png``), e.g. the BSDS val photos; those whose
   ID has a mask in ``--exclude`` (the val masks the result is scored on) are left out.
@@ -41,8 +42,9 @@ from dotpuzzle.subject.zoo import SubjectModel, shipped_model
 SKIMAGE_PHOTOS = ("astronaut.png", "chelsea.png", "coffee.png", "rocket.jpg",
                   "motorcycle_left.png", "hubble_deep_field.jpg", "ihc.png", "camera.png")
 
-#: Convolutions left in float: quantised alone, Conv_787 moves the normalised saliency by 0.11
-#: on average and Conv_765 by 0.03 (any other by 0.0004-0.003; 7 calibration inputs)
+#: Convolutions left in float: quantised alone, Conv_787 moved the normalised saliency by 0.11
+#: on average and Conv_765 by 0.03; the others, bisected in ranges, by 0.0004-0.013 (17
+#: calibration inputs, measured on 7)
 FLOAT_NODES = ("Conv_765", "Conv_787")
 #: The op types quantised: with the residual Adds (and the Sigmoids) too the saliency moved by
 #: 0.41 on average, with these by 0.012, with the convolutions alone by 0.014 (but only 1.39x
