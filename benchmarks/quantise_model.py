@@ -104,7 +104,7 @@ class _Reader:
 
 def _in_chunks(collect, n=4):
     """A histogram calibrator's ``collect_data`` fed ``n`` inputs at a time: onnxruntime's holds
-    every intermediate tensor of every input at once (gigabytes here); its histograms merge."""
+    every intermediate tensor of every input at once; its histograms merge across calls."""
     def chunked(self, reader):
         while True:
             chunk = [x for x in (reader.get_next() for _ in range(n)) if x]
