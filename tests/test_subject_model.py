@@ -256,7 +256,7 @@ def test_session_threads_follow_the_kernels_thread_count(monkeypatch, env, want)
     # a batch worker that sets one thread (DOTPUZZLE_THREADS=1) gets one ORT thread too
     monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
     monkeypatch.setenv("DOTPUZZLE_THREADS", env)
-    monkeypatch.setattr(model.os, "cpu_count", lambda: 8)
+    monkeypatch.setattr(model, "usable_cores", lambda: 8)
     monkeypatch.setattr(model.os, "getloadavg", lambda: (0.0, 0.0, 0.0))
     assert model.threads() == want
 
@@ -265,7 +265,7 @@ def test_session_threads_follow_the_kernels_thread_count(monkeypatch, env, want)
 def test_session_threads_leave_a_busy_machine_one(monkeypatch, load, want):
     # two cores: a second thread only when at least one and a half are free
     monkeypatch.setenv("DOTPUZZLE_THREADS", "2")
-    monkeypatch.setattr(model.os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(model, "usable_cores", lambda: 2)
     monkeypatch.setattr(model.os, "getloadavg", lambda: (load, 0.0, 0.0))
     assert model.threads() == want
 

@@ -32,6 +32,11 @@ def thread_count() -> int:
         value = os.environ.get(name, "").strip()
         if value.isdigit():
             return max(1, int(value))
+    return usable_cores()
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the system says it)."""
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:                  # no sched_getaffinity (macOS, Windows)

@@ -22,7 +22,7 @@ import os
 import numpy as np
 from PIL import Image
 
-from ..image.rows import thread_count
+from ..image.rows import thread_count, usable_cores
 from .zoo import SubjectModel, shipped_model
 
 #: onnxruntime's intra-op threads at most (see the module's docstring): two model runs took
@@ -48,7 +48,7 @@ def threads() -> int:
         busy = os.getloadavg()[0]
     except (AttributeError, OSError):        # no load average (Windows)
         return n
-    free = int(os.cpu_count() or 1) - busy
+    free = usable_cores() - busy
     return max(1, min(n, int(free + 0.5)))
 
 

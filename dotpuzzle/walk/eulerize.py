@@ -146,8 +146,8 @@ def _match(graph, m, odd, params, free_ends):
     pairs, ends, matched = [], [], set()
     # rustworkx gives the matching as a set, in an order (and each pair's way round) that
     # changes from call to call: sorted, the edges are added in one order every time
-    for x, y in sorted((min(p), max(p)) for p in _max_weight_matching(n, a, b, cost,
-                                                                       free_ends)):
+    matching = _max_weight_matching(n, a, b, cost, free_ends)
+    for x, y in sorted((min(p), max(p)) for p in matching):
         matched |= {x, y}
         if y >= n:
             ends.append(int(odd[x]))
