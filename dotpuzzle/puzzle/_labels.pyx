@@ -10,7 +10,7 @@ draw is bit for bit the same.
 """
 import numpy as np
 
-from libc.math cimport exp, floor, pow
+from libc.math cimport exp, floor, hypot, pow
 from libc.stdint cimport int64_t, uint8_t, uint64_t
 
 # labels.py's own constants (tests/test_puzzle_labels.py holds them equal)
@@ -78,10 +78,13 @@ def draws(const uint64_t[::1] raw, int64_t[::1] st, const int64_t[::1] ns):
 
 # -- boxes on a grid ------------------------------------------------------------------------
 
-cdef tuple _bins(const double[::1] x, const double[::1] y, double cell):
-    """Points binned on a grid of square cells ``cell`` wide from their least x and y: the
-    grid's origin and size, each cell's range ``start[g]:start[g + 1]`` of ``members`` (the
-    points in cell order, stable), and each point's cell."""
+cdef tuple _bins(const double[::1] x, const double[::1] y, double cell, double tall=0.0):
+    """Points binned on a grid of cells ``cell`` wide (and ``tall`` high, default as wide)
+    from their least x and y: the grid's origin and size, each cell's range
+    ``start[g]:start[g + 1]`` of ``members`` (the points in cell order, stable), and each
+    point's cell."""
+    if tall <= 0:
+        tall = cell
     cdef Py_ssize_t n = x.shape[0], m, g
     cdef double lx = x[0], ly = y[0], hx = x[0], hy = y[0]
     for m in range(1, n):
@@ -90,12 +93,12 @@ cdef tuple _bins(const double[::1] x, const double[::1] y, double cell):
         hx = max(hx, x[m])
         hy = max(hy, y[m])
     cdef Py_ssize_t nx = <Py_ssize_t>((hx - lx) / cell) + 1
-    cdef Py_ssize_t ny = <Py_ssize_t>((hy - ly) / cell) + 1
+    cdef Py_ssize_t ny = <Py_ssize_t>((hy - ly) / tall) + 1
     of_, start_ = np.empty(n, np.int64), np.zeros(nx * ny + 1, np.int64)
     members_, fill_ = np.empty(n, np.int64), np.empty(nx * ny, np.int64)
     cdef int64_t[::1] of = of_, start = start_, members = members_, fill = fill_
     for m in range(n):
-        of[m] = <Py_ssize_t>((y[m] - ly) / cell) * nx + <Py_ssize_t>((x[m] - lx) / cell)
+        of[m] = <Py_ssize_t>((y[m] - ly) / tall) * nx + <Py_ssize_t>((x[m] - lx) / cell)
         start[of[m] + 1] += 1
     for g in range(nx * ny):
         start[g + 1] += start[g]
@@ -143,6 +146,56 @@ def _dot_hits(const double[:, ::1] flat, const double[:, ::1] xy, const double[:
     return hits_, near_
 
 
+cdef inline double _box_distance(double x0, double y0, double x1, double y1, double px,
+                                 double py) noexcept nogil:
+    """:func:`labels.box_distance` of one point to one box, the same operations."""
+    cdef double dx = max(max(x0 - px, 0.0), px - x1)
+    cdef double dy = max(max(y0 - py, 0.0), py - y1)
+    return hypot(dx, dy)
+
+
+def _misattached(const double[:, :, ::1] cand, const double[:, ::1] xy, double reach,
+                 double limit, double slack):
+    """:func:`labels.misattached` over every dot's candidates ``cand`` (K, C, 4): whether a
+    box lies nearer another dot than its own by more than ``limit`` less ``slack``. Only the
+    dots within ``reach`` of a box's own can be (labels.py's bound): the dots are binned on
+    a grid of cells ``reach`` wide, and each dot's boxes look at the 3 x 3 cells around it."""
+    cdef Py_ssize_t k = cand.shape[0], C = cand.shape[1], i, c, g, p, m, xx, yy, gx, gy
+    bad_ = np.zeros((k, C), np.bool_)
+    if k < 2:
+        return bad_
+    cdef uint8_t[:, ::1] bad = bad_.view(np.uint8)
+    cdef double cell = reach * 1.001 + 1e-9
+    lx_, ly_, nx_, ny_, start_, members_, _ = _bins(np.ascontiguousarray(xy[:, 0]),
+                                                    np.ascontiguousarray(xy[:, 1]), cell)
+    cdef double lx = lx_, ly = ly_, own, bound
+    cdef Py_ssize_t nx = nx_, ny = ny_
+    cdef const int64_t[::1] start = start_, members = members_
+    with nogil:
+        for i in range(k):
+            gx = <Py_ssize_t>floor((xy[i, 0] - lx) / cell)
+            gy = <Py_ssize_t>floor((xy[i, 1] - ly) / cell)
+            for c in range(C):
+                own = _box_distance(cand[i, c, 0], cand[i, c, 1], cand[i, c, 2], cand[i, c, 3],
+                                    xy[i, 0], xy[i, 1])
+                bound = own - limit + slack
+                for yy in range(max(gy - 1, 0), min(gy + 2, ny)):
+                    for xx in range(max(gx - 1, 0), min(gx + 2, nx)):
+                        g = yy * nx + xx
+                        for p in range(start[g], start[g + 1]):
+                            m = members[p]
+                            if m != i and _box_distance(
+                                    cand[i, c, 0], cand[i, c, 1], cand[i, c, 2], cand[i, c, 3],
+                                    xy[m, 0], xy[m, 1]) < bound:
+                                bad[i, c] = True
+                                break
+                        if bad[i, c]:
+                            break
+                    if bad[i, c]:
+                        break
+    return bad_
+
+
 cdef inline bint _merge(double ax0, double ay0, double ax1, double ay1, double bx0, double by0,
                         double bx1, double by1, double slack) noexcept nogil:
     """:func:`labels._merging` of two boxes, in a kernel."""
@@ -157,9 +210,10 @@ def _overlaps(const double[:, ::1] flat, const int64_t[::1] owner, const int64_t
               double slack):
     """The overlaps among the boxes ``ok`` (increasing), and with ``slack`` >= 0 the pairs
     that read as one number. Their centres are binned on a grid of cells as wide as the
-    largest box (and the gap that merges), so a box meets only boxes of the 3 x 3 cells
-    around it."""
-    cdef Py_ssize_t n = flat.shape[0], m = ok.shape[0], p, q, g, xx, yy, j, a, used = 0
+    widest box (and the gap that merges) and as high as the highest (and the slack), so a
+    box meets only boxes of the 3 x 3 cells around it; each pair is tested once (both rules
+    are symmetric) and listed in both boxes' rows, in the order found."""
+    cdef Py_ssize_t n = flat.shape[0], m = ok.shape[0], p, q, g, xx, yy, j, a, b, used = 0
     ptr_ = np.zeros(n + 1, np.int64)
     if m == 0:
         return ptr_, np.zeros(0, np.int64)
@@ -173,19 +227,22 @@ def _overlaps(const double[:, ::1] flat, const int64_t[::1] owner, const int64_t
         cy[p] = 0.5 * (flat[a, 1] + flat[a, 3])
         width = max(width, flat[a, 2] - flat[a, 0])
         height = max(height, flat[a, 3] - flat[a, 1])
-    cdef double size = max(width, height)
+    # two boxes that overlap have centres less than the widest box apart in x, the highest
+    # in y; two that merge (_merge), less than that and the gap in x, the slack more in y.
+    # Cells as tall as the numbers, not as their widest: three times fewer boxes met
+    cdef double wide = width, tall = height
     if slack >= 0:
-        size = max(width + _MERGE_GAP * height + slack, height)
-    cdef double cell = size * 1.001 + 1e-9
-    _, _, nx_, ny_, start_, members_, of_ = _bins(cx, cy, cell)
+        wide, tall = width + _MERGE_GAP * height + slack, height + slack
+    _, _, nx_, ny_, start_, members_, of_ = _bins(cx, cy, wide * 1.001 + 1e-9,
+                                                  tall * 1.001 + 1e-9)
     cdef Py_ssize_t nx = nx_, ny = ny_, gx, gy
     cdef const int64_t[::1] start = start_, members = members_, of = of_
     # the boxes in cell order, copied so that a cell's boxes lie side by side
     idx_ = np.asarray(ok)[members_]
     cdef const int64_t[::1] idx = idx_, own = np.asarray(owner)[idx_]
     cdef const double[:, ::1] box = np.asarray(flat)[idx_]
-    nbr_ = np.empty(16 * m, np.int64)
-    cdef int64_t[::1] nbr = nbr_
+    pairs_ = np.empty((8 * m, 2), np.int64)
+    cdef int64_t[:, ::1] pairs = pairs_
     cdef double ax0, ay0, ax1, ay1
     for p in range(m):
         a = ok[p]
@@ -195,21 +252,34 @@ def _overlaps(const double[:, ::1] flat, const int64_t[::1] owner, const int64_t
             for xx in range(max(gx - 1, 0), min(gx + 2, nx)):
                 g = yy * nx + xx
                 for q in range(start[g], start[g + 1]):
-                    if own[q] == owner[a]:
+                    if idx[q] <= a or own[q] == owner[a]:
                         continue
                     if ax0 < box[q, 2] and box[q, 0] < ax1 and ay0 < box[q, 3] \
                             and box[q, 1] < ay1 or slack >= 0 and _merge(
                                 ax0, ay0, ax1, ay1, box[q, 0], box[q, 1], box[q, 2], box[q, 3],
                                 slack):
-                        if used == nbr.shape[0]:
-                            nbr_ = np.concatenate((nbr_, np.empty(len(nbr_), np.int64)))
-                            nbr = nbr_
-                        nbr[used] = idx[q]
+                        if used == pairs.shape[0]:
+                            pairs_ = np.concatenate((pairs_, np.empty_like(pairs_)))
+                            pairs = pairs_
+                        pairs[used, 0] = a
+                        pairs[used, 1] = idx[q]
                         used += 1
-        ptr[a + 1] = used
-    for j in range(n):           # rows of boxes not allowed stay empty
-        ptr[j + 1] = max(ptr[j + 1], ptr[j])
-    return ptr_, nbr_[:used]
+    # both boxes' rows, as counted
+    for j in range(used):
+        ptr[pairs[j, 0] + 1] += 1
+        ptr[pairs[j, 1] + 1] += 1
+    for j in range(n):
+        ptr[j + 1] += ptr[j]
+    fill_ = ptr_[:n].copy()
+    nbr_ = np.empty(2 * used, np.int64)
+    cdef int64_t[::1] fill = fill_, nbr = nbr_
+    for j in range(used):
+        a, b = pairs[j, 0], pairs[j, 1]
+        nbr[fill[a]] = b
+        fill[a] += 1
+        nbr[fill[b]] = a
+        fill[b] += 1
+    return ptr_, nbr_
 
 
 # -- the search (labels.py: greedy_start, anneal, settle) ---------------------------------

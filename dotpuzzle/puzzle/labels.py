@@ -32,7 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ._labels import _anneal, _choose, _dot_hits, _greedy, _overlaps, _settle
+from ._labels import (_anneal, _choose, _dot_hits, _greedy, _misattached, _overlaps,
+                      _settle)
 from .draws import raw_block, settle_state
 
 RINGS_MM = (0.3, 0.9, 1.6, 2.5, 3.5)  # gap between a dot's edge and its label's box
@@ -136,7 +137,7 @@ def misattached(cand, xy, slack=0.0):
     cand = np.asarray(cand, float)
     xy = np.asarray(xy, float)
     one = cand.ndim == 2
-    cand = cand[:, None, :] if one else cand
+    cand = np.ascontiguousarray(cand[:, None, :] if one else cand, np.float64)
     k, C = cand.shape[:2]
     bad = np.zeros((k, C), bool)
     if k > 1:
@@ -145,12 +146,10 @@ def misattached(cand, xy, slack=0.0):
         half = 0.5 * np.hypot(cand[..., 2] - cand[..., 0], cand[..., 3] - cand[..., 1])
         # a dot nearer a box than its own lies within own + half its diagonal of its centre
         reach = np.hypot(*(centre - xy[:, None, :]).transpose(2, 0, 1)) + half + own
-        pairs = cKDTree(xy).query_pairs(float(reach.max()), output_type="ndarray")
-        i = np.concatenate([pairs[:, 0], pairs[:, 1]])
-        j = np.concatenate([pairs[:, 1], pairs[:, 0]])
-        near = box_distance(cand[i], xy[j][:, None, :]) < own[i] - MISATTACH_MM + slack
-        rows, cols = np.nonzero(near)
-        bad[i[rows], cols] = True
+        # the dots that near each box's, binned (_misattached): the pairs of all the boxes'
+        # dots within the largest reach, tested box by box, took a puzzle's placement 40%
+        bad = _misattached(cand, np.ascontiguousarray(xy, np.float64), float(reach.max()),
+                           MISATTACH_MM, float(slack))
     return bad[:, 0] if one else bad
 
 
@@ -258,7 +257,8 @@ def line_cover(flat, line_pts, line_step):
     shape = np.ceil((hi - lo) / cell).astype(int) + 2
     grid = np.zeros((shape[1], shape[0]), np.int64)
     gi = ((line_pts - lo) / cell).astype(int)
-    np.add.at(grid, (gi[:, 1], gi[:, 0]), 1)
+    # np.add.at counted the samples four times as slowly
+    grid.reshape(-1)[:] = np.bincount(gi[:, 1] * shape[0] + gi[:, 0], minlength=grid.size)
     sat = np.zeros((shape[1] + 1, shape[0] + 1), np.int64)
     sat[1:, 1:] = grid.cumsum(0).cumsum(1)
     pad = line_step
@@ -436,18 +436,21 @@ def place_labels(xy, sizes, radius, area, line_pts, line_step, marker_radius=Non
         if trouble.any():
             # close to each dot as drawn: the start and end markers are larger
             more = close_boxes(xy, sizes, radii - 0.25)
-            joined, new, covers, cost = _repaired(ch, cand, (allowed, covers), more, xy, radii,
-                                                  area, (line_pts, line_step), trouble, rng)
+            joined, new, covers, cost, far = _repaired(ch, cand, (allowed, covers), more, xy,
+                                                       radii, area, (line_pts, line_step),
+                                                       trouble, rng)
             out = _chosen(joined, new, covers)
             if misread_allowed(k) and not out[1].all():
-                out = admit_misread(out, joined, cost, covers, xy, misread_allowed(k))
+                out = admit_misread(out, joined, cost, covers, xy, misread_allowed(k), far)
     return out + ((free & ~out[1],) if unread else ())
 
 
 def _repaired(ch, cand, known, more, xy, radii, area, line, trouble, rng):
     """:func:`repair` with the ``more`` candidates (boxes, base costs) after ``cand``, whose
     allowed boxes and line covers are ``known``: the joined candidates, the new state, the
-    joined covers and the joined costs (inf where not allowed)."""
+    joined covers, the joined costs (inf where not allowed) and which joined candidates are
+    misattached (:func:`misattached`, :data:`READ_SLACK_MM`: what :func:`admit_misread`
+    would ask again)."""
     k = len(xy)
     flat = more[0].reshape(-1, 4)
     ok = allowed_boxes(flat, xy, radii, area)
@@ -457,8 +460,9 @@ def _repaired(ch, cand, known, more, xy, radii, area, line, trouble, rng):
         return np.concatenate([a.reshape(k, -1), b.reshape(k, -1)], axis=1)
     cand = np.concatenate([cand, more[0]], axis=1)
     cost = joined(ch.cost, cost)
-    new = repair(ch, cand, xy, joined(known[0], ok).reshape(-1), cost, trouble, rng)
-    return cand, new, joined(known[1], covers).reshape(-1), cost
+    far = misattached(cand, xy, READ_SLACK_MM)
+    new = repair(ch, cand, xy, joined(known[0], ok).reshape(-1), cost, trouble, rng, far=far)
+    return cand, new, joined(known[1], covers).reshape(-1), cost, far
 
 
 #: From this many dots on, the contract lets :data:`MISREAD_SHARE` of the numbers (rounded
@@ -474,7 +478,7 @@ def misread_allowed(k):
     return 0 if k < MISREAD_FROM else int(MISREAD_SHARE * k)
 
 
-def admit_misread(out, cand, cost, covers, xy, allow):
+def admit_misread(out, cand, cost, covers, xy, allow, far=None):
     """The labels left unplaced by :func:`repair` placed where they overlap no placed label
     nor the line but may misread, while at most ``allow`` labels are misattached and ``allow`` pairs
     merged (:data:`READ_SLACK_MM` the stricter), each at its cheapest such candidate, one
@@ -488,6 +492,8 @@ def admit_misread(out, cand, cost, covers, xy, allow):
     cost : ndarray, shape (K, C)
         Inf where a candidate is not allowed (outside the area, over a dot).
     covers : ndarray of bool, shape (K * C,)
+    far : ndarray of bool, shape (K, C), optional
+        ``misattached(cand, xy, READ_SLACK_MM)`` if known.
 
     Returns
     -------
@@ -495,7 +501,7 @@ def admit_misread(out, cand, cost, covers, xy, allow):
     """
     boxes, placed, on_line = (a.copy() for a in out)
     C = cost.shape[1]
-    far = misattached(cand, xy, READ_SLACK_MM)
+    far = misattached(cand, xy, READ_SLACK_MM) if far is None else far
     n_far = int((misattached(boxes, xy, READ_SLACK_MM) & placed).sum())
     n_merged = len(merged_pairs(boxes[placed], READ_SLACK_MM))
     for i in np.flatnonzero(~placed):
@@ -531,7 +537,7 @@ def misread(boxes, xy, chosen=None, slack=0.0):
     return bad
 
 
-def repair(ch, cand, xy, allowed, cost, trouble, rng, steps=None):
+def repair(ch, cand, xy, allowed, cost, trouble, rng, steps=None, far=None):
     """The search again where labels do not read as their own (``trouble``, per dot): no
     candidate nearer another dot, a pair that would read as one counted as an overlap, the
     labels of the dots around the trouble searched again (a greedy start for those that lost
@@ -544,6 +550,8 @@ def repair(ch, cand, xy, allowed, cost, trouble, rng, steps=None):
     cand : ndarray, shape (K, C, 4)
     allowed : ndarray of bool, shape (K * C,)
     cost : ndarray, shape (K, C)
+    far : ndarray of bool, shape (K, C), optional
+        ``misattached(cand, xy, READ_SLACK_MM)`` if known.
 
     Returns
     -------
@@ -553,7 +561,7 @@ def repair(ch, cand, xy, allowed, cost, trouble, rng, steps=None):
     """
     k, C = cost.shape
     flat = cand.reshape(-1, 4)
-    far = misattached(cand, xy, READ_SLACK_MM)
+    far = misattached(cand, xy, READ_SLACK_MM) if far is None else far
     cost = np.where(far, np.inf, cost)
     new = Choice(cost, *conflicts(flat, np.repeat(np.arange(k), C), allowed & ~far.reshape(-1),
                                   merging=True), np.full(k, -1), np.zeros(k * C, np.int64))
