@@ -20,6 +20,9 @@ MERGE_GAP = 0.25
 cdef double _PENALTY = OVERLAP_PENALTY, _MERGE_OVERLAP = MERGE_OVERLAP, _MERGE_GAP = MERGE_GAP
 
 cdef uint64_t _LOW32 = 0xFFFFFFFF
+#: _overlaps' cells are this many times narrower (and lower) than the reach of an overlap:
+#: the (2 _SUB + 1)^2 cells round a box hold fewer boxes that cannot meet it
+cdef Py_ssize_t _SUB = 2
 
 
 # -- numpy's Generator draws from a block of PCG64's raw words (draws.py) -------------------
@@ -154,6 +157,17 @@ cdef inline double _box_distance(double x0, double y0, double x1, double y1, dou
     return hypot(dx, dy)
 
 
+cdef inline bint _nearer(double x0, double y0, double x1, double y1, double px, double py,
+                         double bound) noexcept nogil:
+    """Whether the point lies nearer the box than ``bound`` (:func:`_box_distance`); the
+    distance is at least either of its sides, so most points are turned away before hypot."""
+    cdef double dx = max(max(x0 - px, 0.0), px - x1)
+    cdef double dy = max(max(y0 - py, 0.0), py - y1)
+    if dx >= bound or dy >= bound:
+        return False
+    return hypot(dx, dy) < bound
+
+
 def _misattached(const double[:, :, ::1] cand, const double[:, ::1] xy, double reach,
                  double limit, double slack):
     """:func:`labels.misattached` over every dot's candidates ``cand`` (K, C, 4): whether a
@@ -184,9 +198,8 @@ def _misattached(const double[:, :, ::1] cand, const double[:, ::1] xy, double r
                         g = yy * nx + xx
                         for p in range(start[g], start[g + 1]):
                             m = members[p]
-                            if m != i and _box_distance(
-                                    cand[i, c, 0], cand[i, c, 1], cand[i, c, 2], cand[i, c, 3],
-                                    xy[m, 0], xy[m, 1]) < bound:
+                            if m != i and _nearer(cand[i, c, 0], cand[i, c, 1], cand[i, c, 2],
+                                                  cand[i, c, 3], xy[m, 0], xy[m, 1], bound):
                                 bad[i, c] = True
                                 break
                         if bad[i, c]:
@@ -233,8 +246,8 @@ def _overlaps(const double[:, ::1] flat, const int64_t[::1] owner, const int64_t
     cdef double wide = width, tall = height
     if slack >= 0:
         wide, tall = width + _MERGE_GAP * height + slack, height + slack
-    _, _, nx_, ny_, start_, members_, of_ = _bins(cx, cy, wide * 1.001 + 1e-9,
-                                                  tall * 1.001 + 1e-9)
+    _, _, nx_, ny_, start_, members_, of_ = _bins(cx, cy, (wide * 1.001 + 1e-9) / _SUB,
+                                                  (tall * 1.001 + 1e-9) / _SUB)
     cdef Py_ssize_t nx = nx_, ny = ny_, gx, gy
     cdef const int64_t[::1] start = start_, members = members_, of = of_
     # the boxes in cell order, copied so that a cell's boxes lie side by side
@@ -248,8 +261,8 @@ def _overlaps(const double[:, ::1] flat, const int64_t[::1] owner, const int64_t
         a = ok[p]
         ax0, ay0, ax1, ay1 = flat[a, 0], flat[a, 1], flat[a, 2], flat[a, 3]
         gx, gy = of[p] % nx, of[p] // nx
-        for yy in range(max(gy - 1, 0), min(gy + 2, ny)):
-            for xx in range(max(gx - 1, 0), min(gx + 2, nx)):
+        for yy in range(max(gy - _SUB, 0), min(gy + _SUB + 1, ny)):
+            for xx in range(max(gx - _SUB, 0), min(gx + _SUB + 1, nx)):
                 g = yy * nx + xx
                 for q in range(start[g], start[g + 1]):
                     if idx[q] <= a or own[q] == owner[a]:

@@ -99,14 +99,13 @@ def close_boxes(xy, sizes, radius):
     for t in SLIDE_BESIDE:
         ways += [(1.0, 0.0, 0.5, t), (-1.0, 0.0, -0.5, t)]
     boxes, costs = [], []
+    r, hm, wm = float(radius.mean()), float(h.mean()), float(w.mean())
     for gap in CLOSE_GAPS_MM:
         for ax, ay, fx, fy in ways:
             cx = xy[:, 0][:, None] + ax * (radius + gap) + fx * w
             cy = xy[:, 1][:, None] + ay * (radius + gap) + fy * h
             boxes.append(np.concatenate([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2], axis=1))
-            r = float(radius.mean())
-            ang = math.atan2(ay * (r + gap) + fy * float(h.mean()),
-                             ax * (r + gap) + fx * float(w.mean()))
+            ang = math.atan2(ay * (r + gap) + fy * hm, ax * (r + gap) + fx * wm)
             ring = float(np.interp(gap, RINGS_MM, np.arange(len(RINGS_MM))))
             costs.append(ring * 3.0 + 0.4 * (1 - math.cos(ang + math.pi / 4)))
     return np.stack(boxes, axis=1), np.array(costs)

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from reportlab.pdfbase.pdfmetrics import stringWidth
+from scipy.spatial import cKDTree
 
 from ..drawing.curves import flatten
 from .chords import (chord_deviation, drop_offenders, optimal_dots, refill_dots, spread_dots,
@@ -830,17 +831,41 @@ def _labels_dropping(q, idx, lay, g: _Geometry, seed):
 
 
 def ambiguous_pairs(xy, clear):
-    """(segment i, dot j) pairs where dot j touches the segment from dot i to dot i + 1."""
+    """(segment i, dot j) pairs where dot j touches the segment from dot i to dot i + 1.
+
+    Only the segments that a dot comes near (a k-d tree's query round each segment, the
+    distances to it vectorised, a hair's margin) are measured as :func:`_touching` measures
+    them: the same pairs, without a pass over every dot per segment.
+    """
+    xy = np.asarray(xy, float)
+    if len(xy) < 3:
+        return []
+    a, b = xy[:-1], xy[1:]
+    mid, half = 0.5 * (a + b), 0.5 * np.hypot(*(b - a).T)
+    near = cKDTree(xy).query_ball_point(mid, half + clear + 1e-6)
+    seg = np.repeat(np.arange(len(a)), [len(n) for n in near])
+    dot = np.concatenate([np.asarray(n, np.int64) for n in near])
+    keep = (dot != seg) & (dot != seg + 1)
+    seg, dot = seg[keep], dot[keep]
+    ab = (b - a)[seg]
+    tt = np.clip(np.einsum("ij,ij->i", xy[dot] - a[seg], ab)
+                 / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12), 0, 1)
+    dist = np.hypot(*(a[seg] + tt[:, None] * ab - xy[dot]).T)
     out = []
-    for i in range(len(xy) - 1):
-        a, b = xy[i], xy[i + 1]
-        ab = b - a
-        L2 = max(float(ab @ ab), 1e-12)
-        tt = np.clip(((xy - a) @ ab) / L2, 0, 1)
-        dist = np.hypot(*(a + tt[:, None] * ab - xy).T)
-        dist[[i, i + 1]] = np.inf
-        out += [(i, int(j)) for j in np.flatnonzero(dist < clear)]
+    for i in np.unique(seg[dist < clear + 1e-9]):
+        out += _touching(xy, int(i), clear)
     return out
+
+
+def _touching(xy, i, clear):
+    """(i, j) for each dot j that touches the segment from dot i to dot i + 1."""
+    a, b = xy[i], xy[i + 1]
+    ab = b - a
+    L2 = max(float(ab @ ab), 1e-12)
+    tt = np.clip(((xy - a) @ ab) / L2, 0, 1)
+    dist = np.hypot(*(a + tt[:, None] * ab - xy).T)
+    dist[[i, i + 1]] = np.inf
+    return [(i, int(j)) for j in np.flatnonzero(dist < clear)]
 
 
 def drop_dots(q, idx, bad, clear, rounds=20):
@@ -887,7 +912,6 @@ def check_puzzle(p: Puzzle) -> dict:
     (w, h), (ml, mt, mr, mb) = p.layout.size_mm, p.layout.margins_mm
     outside = int(np.sum((boxes[:, 0] < ml) | (boxes[:, 1] < mt) | (boxes[:, 2] > w - mr)
                          | (boxes[:, 3] > h - mb)))
-    from scipy.spatial import cKDTree
     dense, _ = resample(p.path_mm, 0.1)
     tree = cKDTree(dense)
     on_line = 0
