@@ -254,18 +254,19 @@ def line_cover(flat, line_pts, line_step):
     lo = np.minimum(line_pts.min(axis=0), flat[:, :2].min(axis=0)) - 1.0 - line_step
     hi = np.maximum(line_pts.max(axis=0), flat[:, 2:].max(axis=0)) + 1.0 + line_step
     shape = np.ceil((hi - lo) / cell).astype(int) + 2
-    grid = np.zeros((shape[1], shape[0]), np.int64)
     gi = ((line_pts - lo) / cell).astype(int)
-    # np.add.at counted the samples four times as slowly
-    grid.reshape(-1)[:] = np.bincount(gi[:, 1] * shape[0] + gi[:, 0], minlength=grid.size)
-    sat = np.zeros((shape[1] + 1, shape[0] + 1), np.int64)
-    sat[1:, 1:] = grid.cumsum(0).cumsum(1)
+    # the counts in 32 bits and summed in place (a line of fewer than 2^31 samples): the
+    # table over the whole page took a quarter of the placement's time in 64
+    grid = np.bincount(gi[:, 1] * shape[0] + gi[:, 0], minlength=shape[0] * shape[1])
+    sat = np.zeros((shape[1] + 1, shape[0] + 1), np.int32)
+    np.cumsum(grid.reshape(shape[1], shape[0]), axis=0, dtype=np.int32, out=sat[1:, 1:])
+    np.cumsum(sat[1:, 1:], axis=1, dtype=np.int32, out=sat[1:, 1:])
     pad = line_step
     bx0 = np.floor((flat[:, 0] - pad - lo[0]) / cell).astype(int)
     by0 = np.floor((flat[:, 1] - pad - lo[1]) / cell).astype(int)
     bx1 = np.floor((flat[:, 2] + pad - lo[0]) / cell).astype(int) + 1
     by1 = np.floor((flat[:, 3] + pad - lo[1]) / cell).astype(int) + 1
-    return sat[by1, bx1] - sat[by0, bx1] - sat[by1, bx0] + sat[by0, bx0]
+    return (sat[by1, bx1] - sat[by0, bx1] - sat[by1, bx0] + sat[by0, bx0]).astype(np.int64)
 
 
 def label_costs(base, flat, allowed, line_pts, line_step):

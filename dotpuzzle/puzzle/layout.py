@@ -578,6 +578,13 @@ def _short_of(s, path, r, a, gap):
 
 
 def _label_sizes(n, fpt):
+    """(n, 2) width and height (mm) of the numbers 1..n at ``fpt``, the first and last bold."""
+    return _sizes_of(int(n), float(fpt)).copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _sizes_of(n, fpt):
+    # asked again for every placement of nearly the same dots: reportlab's widths, once
     h = DIGIT_HEIGHT * fpt * PT_MM
     return np.array([[stringWidth(str(i), BOLD if i in (1, n) else REGULAR, fpt) * PT_MM, h]
                      for i in range(1, n + 1)])
