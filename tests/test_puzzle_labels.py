@@ -357,3 +357,44 @@ def test_from_300_dots_on_up_to_1_percent_of_the_numbers_may_misread(k, monkeypa
         & (a[..., 1] < c[..., 3]) & (c[..., 1] < a[..., 3])
     assert hit.sum() == len(b)                              # each box only with itself
     assert (L.box_distance(boxes[:, None], xy[None])[placed] >= 0.6 + 0.25).all()
+
+
+def _ref_misattached(cand, xy, slack):
+    """Every box against every other dot: nearer it than its own by more than the rule."""
+    own = L.box_distance(cand, xy[:, None, :])
+    d = L.box_distance(cand[:, :, None, :], xy[None, None, :, :])        # (K, C, K)
+    k = len(xy)
+    d[np.arange(k), :, np.arange(k)] = np.inf
+    return (d < (own - L.MISATTACH_MM + slack)[..., None]).any(axis=2)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_misattached_kernel_against_every_dot(seed):
+    """The binned kernel skips only dots too far to count: the same boxes as testing all,
+    at the contract's rule and the placement's stricter one, candidates and single labels;
+    dots on a coarse grid put many boxes exactly at the rule's edge."""
+    xy, sizes, radius, *_ = _case(seed, k=80, side=25.0)
+    xy = np.round(xy * 4) / 4
+    cand = np.concatenate([L.candidate_boxes(xy, sizes, radius)[0],
+                           L.close_boxes(xy, sizes, radius)[0]], axis=1)
+    for slack in (0.0, L.READ_SLACK_MM):
+        want = _ref_misattached(cand, xy, slack)
+        assert 0 < want.sum() < want.size
+        assert np.array_equal(L.misattached(cand, xy, slack), want)
+        assert np.array_equal(L.misattached(cand[:, 5], xy, slack), want[:, 5])
+    assert not L.misattached(cand[:1], xy[:1]).any()
+
+
+def test_line_cover_counts_the_samples_under_each_grown_box():
+    """The summed-area table's counts against counting the samples in each box's cells."""
+    rng = np.random.default_rng(3)
+    pts = np.vstack([rng.uniform(10, 60, (3000, 2)), np.repeat([[30.1, 30.1]], 50, axis=0)])
+    c = rng.uniform(5, 60, (400, 2))
+    flat = np.hstack([c, c + rng.uniform(0.5, 6, (400, 2))])
+    got = L.line_cover(flat, pts, 0.25)
+    lo = np.minimum(pts.min(0), flat[:, :2].min(0)) - 1.25
+    cells = ((pts - lo) / 0.25).astype(int)
+    b0 = np.floor((flat[:, :2] - 0.25 - lo) / 0.25).astype(int)
+    b1 = np.floor((flat[:, 2:] + 0.25 - lo) / 0.25).astype(int)
+    want = [int(np.all((cells >= a) & (cells <= b), axis=1).sum()) for a, b in zip(b0, b1)]
+    assert got.dtype == np.int64 and got.tolist() == want and max(want) >= 50

@@ -154,3 +154,21 @@ def test_a_number_on_the_line_is_placed_again_off_it():
                                                 _radii(n), AREA, q)
     assert not on_line.any()
     _assert_reads(q, idx, boxes, placed, on_line)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_ambiguous_pairs_against_every_segment(seed):
+    """Only the segments a dot comes near are measured: the same (segment, dot) pairs, in
+    the same order, as measuring every dot against every segment; repeated dots too."""
+    rng = np.random.default_rng(seed)
+    xy = np.round(np.cumsum(rng.normal(0, 1.2, (300, 2)), axis=0) * 2) / 2
+    xy[[40, 41]] = xy[[10, 11]]
+    want = []
+    for i in range(len(xy) - 1):
+        a, ab = xy[i], xy[i + 1] - xy[i]
+        t = np.clip(((xy - a) @ ab) / max(float(ab @ ab), 1e-12), 0, 1)
+        dist = np.hypot(*(a + t[:, None] * ab - xy).T)
+        dist[[i, i + 1]] = np.inf
+        want += [(i, int(j)) for j in np.flatnonzero(dist < 0.5)]
+    assert ambiguous_pairs(xy, 0.5) == want and len(want) > 20
+    assert ambiguous_pairs(xy[:2], 0.5) == [] and ambiguous_pairs(xy[:0], 0.5) == []
