@@ -3,6 +3,7 @@ them apart costs (dots, numbers on the line, type size), puzzle by puzzle.
 
     python benchmarks/labels.py PHOTO_OR_FOLDER ... [--difficulty easy,medium,hard,expert]
         [--subject STEM=X0,Y0,X1,Y1] [--template NAME] [--out DIR] [--cache DIR] [--pdf]
+        [--repeat N]
 
 Each photo is traced once (its drawing and subject kept in ``--cache`` as a pickle, so that
 a second run, of other code for the puzzle stage, starts from the same drawings), then made
@@ -10,12 +11,16 @@ into a puzzle at each difficulty. ``--out`` keeps each puzzle's ``--json`` (and 
 ``--pdf`` its PDF), as ``dotpuzzle make`` writes them. Prints one row per puzzle and the
 totals: dots (asked), numbers misattached and pairs merged by the project's own check
 (:func:`dotpuzzle.puzzle.layout.check_puzzle`), numbers on the line, the type size, the
-labels stage's time.
+labels stage's time. With ``--repeat N``, each puzzle is made N times more and the median
+CPU seconds of the whole puzzle stage (``api.make_puzzle``) printed too: comparable under
+load, and, with ``PYTHONPATH`` set to another checkout (the line ``code:`` says which was
+imported) and the same ``--cache``, between two versions of the code.
 """
 from __future__ import annotations
 
 import argparse
 import pickle
+import statistics
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -46,12 +51,21 @@ def drawing_of(photo: Path, subject, cache: Path | None):
     return drawing
 
 
-def one(drawing, difficulty, out: Path | None, name, pdf, template=None):
-    """A puzzle of ``drawing`` at ``difficulty`` as ``api.make`` makes it: its row."""
-    d = replace(drawing, timings=dict(drawing.timings))
+def one(drawing, difficulty, out: Path | None, name, pdf, template=None, repeat=0):
+    """A puzzle of ``drawing`` at ``difficulty`` as ``api.make`` makes it: its row; with
+    ``repeat``, the median CPU seconds of so many more makes."""
     tpl = api.check_make_options(difficulty=difficulty, template=template)
-    pz = api.make_puzzle(d, None, None, difficulty, tpl, None, None, 0,
-                         subject=d.subject, jumps="draw")
+
+    def make():
+        d = replace(drawing, timings=dict(drawing.timings))
+        return d, api.make_puzzle(d, None, None, difficulty, tpl, None, None, 0,
+                                  subject=d.subject, jumps="draw")
+    d, pz = make()
+    cpu = []
+    for _ in range(repeat):
+        t0 = time.process_time()
+        make()
+        cpu.append(time.process_time() - t0)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         if pdf:
@@ -65,7 +79,8 @@ def one(drawing, difficulty, out: Path | None, name, pdf, template=None):
             "misattached": c.get("labels_misattached", -1), "merged": c.get("labels_merged", -1),
             "on_line": round((1 - c["labels_clear_of_line"]) * pz.n_dots),
             "pt": pz.label_font_pt, "r": pz.dot_radius_mm,
-            "labels_s": d.timings.get("labels", 0.0) - drawing.timings.get("labels", 0.0)}
+            "labels_s": d.timings.get("labels", 0.0) - drawing.timings.get("labels", 0.0),
+            "cpu_s": statistics.median(cpu) if cpu else None}
 
 
 def main(argv=None):
@@ -77,20 +92,26 @@ def main(argv=None):
     ap.add_argument("--cache", type=Path)
     ap.add_argument("--pdf", action="store_true")
     ap.add_argument("--template", help="default: classroom")
+    ap.add_argument("--repeat", type=int, default=0,
+                    help="make each puzzle N times more: the median CPU s of the stage")
     a = ap.parse_args(argv)
+    print(f"code: {Path(api.__file__).parent}")
     rects = {s.split("=")[0]: tuple(float(v) for v in s.split("=")[1].split(","))
              for s in a.subject}
     rows = []
-    print("| puzzle | dots (asked) | misattached | merged | on line | pt | r mm | labels s |")
-    print("|---|---|---|---|---|---|---|---|")
+    extra = (" puzzle CPU s |", "---|") if a.repeat else ("", "")
+    print("| puzzle | dots (asked) | misattached | merged | on line | pt | r mm | labels s |"
+          + extra[0])
+    print("|---|---|---|---|---|---|---|---|" + extra[1])
     for photo in photos_of(a.photos):
         drawing = drawing_of(photo, rects.get(photo.stem, "auto"), a.cache)
         for diff in a.difficulty.split(","):
-            r = one(drawing, diff, a.out, f"{photo.stem}-{diff}", a.pdf, a.template)
+            r = one(drawing, diff, a.out, f"{photo.stem}-{diff}", a.pdf, a.template, a.repeat)
             rows.append(r)
+            cpu = f" {r['cpu_s']:.3f} |" if a.repeat else ""
             print(f"| {r['name']} | {r['dots']} ({r['asked']}) | {r['misattached']} | "
                   f"{r['merged']} | {r['on_line']} | {r['pt']} | {r['r']} | "
-                  f"{r['labels_s']:.2f} |", flush=True)
+                  f"{r['labels_s']:.2f} |{cpu}", flush=True)
     n = max(len(rows), 1)
     print(f"\n{len(rows)} puzzles: dots {sum(r['dots'] for r in rows)} of "
           f"{sum(r['asked'] or 0 for r in rows)} asked; misattached "
@@ -99,6 +120,9 @@ def main(argv=None):
           f"{sum(r['merged'] > 0 for r in rows)}); on the line "
           f"{sum(r['on_line'] for r in rows)}; labels {sum(r['labels_s'] for r in rows) / n:.2f}"
           f" s a puzzle")
+    if a.repeat:
+        print(f"puzzle stage: {sum(r['cpu_s'] for r in rows):.3f} CPU s in all (medians of "
+              f"{a.repeat})")
 
 
 if __name__ == "__main__":
