@@ -398,3 +398,19 @@ def test_line_cover_counts_the_samples_under_each_grown_box():
     b1 = np.floor((flat[:, 2:] + 0.25 - lo) / 0.25).astype(int)
     want = [int(np.all((cells >= a) & (cells <= b), axis=1).sum()) for a, b in zip(b0, b1)]
     assert got.dtype == np.int64 and got.tolist() == want and max(want) >= 50
+
+
+def test_admit_misread_looks_only_past_boxes_that_cannot_meet_its_own():
+    """The boxes :func:`labels._near` leaves out neither overlap nor read as one with any
+    of the label's candidates (at the placement's slack), and some are left out."""
+    xy, sizes, radius, *_ = _case(4, k=120, side=30.0)
+    cand = L.candidate_boxes(xy, sizes, radius)[0]
+    boxes = cand[:, 7]
+    for i in range(0, 120, 7):
+        mine = cand[i]
+        kept = L._near(boxes, mine)
+        out = boxes[~(boxes[:, None, :] == kept[None, :, :]).all(axis=2).any(axis=1)]
+        a, b = mine[:, None, :], out[None, :, :]
+        meet = ((a[..., 0] < b[..., 2]) & (b[..., 0] < a[..., 2]) & (a[..., 1] < b[..., 3])
+                & (b[..., 1] < a[..., 3])) | L._merging(a, b, L.READ_SLACK_MM)
+        assert not meet.any() and len(out) > 0

@@ -507,7 +507,7 @@ def admit_misread(out, cand, cost, covers, xy, allow, far=None):
     for i in np.flatnonzero(~placed):
         # clear of the line too: a number that misreads is not also printed over it
         ok = np.flatnonzero(np.isfinite(cost[i]) & ~covers[i * C:(i + 1) * C])
-        mine, others = cand[i, ok][:, None, :], boxes[placed][None, :, :]
+        mine, others = cand[i, ok][:, None, :], _near(boxes[placed], cand[i, ok])[None, :, :]
         hit = ((mine[..., 0] < others[..., 2]) & (others[..., 0] < mine[..., 2])
                & (mine[..., 1] < others[..., 3]) & (others[..., 1] < mine[..., 3])).any(axis=1)
         merges = _merging(mine, others, READ_SLACK_MM).sum(axis=1)
@@ -521,6 +521,17 @@ def admit_misread(out, cand, cost, covers, xy, allow, far=None):
         n_far += int(far[i, c])
         n_merged += int(merges[j])
     return boxes, placed, on_line
+
+
+def _near(boxes, mine):
+    """Those of ``boxes`` (n, 4) that may overlap or read as one with one of ``mine`` (m, 4):
+    within the merging gap and :data:`READ_SLACK_MM` (and a micrometre) of their extent, so
+    that :func:`admit_misread` tests a few hundred boxes fewer for each label."""
+    if len(mine) == 0 or len(boxes) == 0:
+        return boxes
+    m = MERGE_GAP * float((mine[:, 3] - mine[:, 1]).max()) + READ_SLACK_MM + 1e-3
+    return boxes[(boxes[:, 0] < mine[:, 2].max() + m) & (boxes[:, 2] > mine[:, 0].min() - m)
+                 & (boxes[:, 1] < mine[:, 3].max() + m) & (boxes[:, 3] > mine[:, 1].min() - m)]
 
 
 def misread(boxes, xy, chosen=None, slack=0.0):
