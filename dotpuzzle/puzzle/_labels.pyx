@@ -223,9 +223,10 @@ def _overlaps(const double[:, ::1] flat, const int64_t[::1] owner, const int64_t
               double slack):
     """The overlaps among the boxes ``ok`` (increasing), and with ``slack`` >= 0 the pairs
     that read as one number. Their centres are binned on a grid of cells as wide as the
-    widest box (and the gap that merges) and as high as the highest (and the slack), so a
-    box meets only boxes of the 3 x 3 cells around it; each pair is tested once (both rules
-    are symmetric) and listed in both boxes' rows, in the order found."""
+    widest box (and the gap that merges) and as high as the highest (and the slack), cut in
+    ``_SUB`` x ``_SUB``, so a box meets only boxes of the (2 ``_SUB`` + 1)^2 cells around it;
+    each pair is tested once (both rules are symmetric) and listed in both boxes' rows, in
+    the order found."""
     cdef Py_ssize_t n = flat.shape[0], m = ok.shape[0], p, q, g, xx, yy, j, a, b, used = 0
     ptr_ = np.zeros(n + 1, np.int64)
     if m == 0:
