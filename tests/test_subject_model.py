@@ -49,11 +49,11 @@ def test_a_disc_on_texture_is_found_by_the_model():
 def test_the_session_is_made_once():
     path = shipped_model().path
     assert model.session(path) is model.session(path)
-    before = model.session.cache_info().misses
+    before = model._session.cache_info().misses
     img = _background(1)
     find_subject(img)
     find_subject(img)
-    assert model.session.cache_info().misses == before
+    assert model._session.cache_info().misses == before
 
 
 def test_deterministic(chelsea):
@@ -256,28 +256,36 @@ def test_session_threads_follow_the_kernels_thread_count(monkeypatch, env, want)
     # a batch worker that sets one thread (DOTPUZZLE_THREADS=1) gets one ORT thread too
     monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
     monkeypatch.setenv("DOTPUZZLE_THREADS", env)
-    monkeypatch.setattr(model, "usable_cores", lambda: 8)
-    monkeypatch.setattr(model.os, "getloadavg", lambda: (0.0, 0.0, 0.0))
+    monkeypatch.setattr(model, "free_cores", lambda: 8.0)
     assert model.threads() == want
 
 
-@pytest.mark.parametrize("load, want", [(0.0, 2), (0.4, 2), (0.6, 1), (1.5, 1), (9.0, 1)])
-def test_session_threads_leave_a_busy_machine_one(monkeypatch, load, want):
+@pytest.mark.parametrize("free, want", [(2.0, 2), (1.6, 2), (1.5, 2), (1.4, 1), (0.5, 1),
+                                        (-7.0, 1)])
+def test_session_threads_leave_a_busy_machine_one(monkeypatch, free, want):
     # two cores: a second thread only when at least one and a half are free
     monkeypatch.setenv("DOTPUZZLE_THREADS", "2")
-    monkeypatch.setattr(model, "usable_cores", lambda: 2)
-    monkeypatch.setattr(model.os, "getloadavg", lambda: (load, 0.0, 0.0))
+    monkeypatch.setattr(model, "free_cores", lambda: free)
     assert model.threads() == want
 
 
-@pytest.mark.parametrize("how", ["missing", "fails"])
-def test_session_threads_without_a_load_average(monkeypatch, how):
-    # Windows has no os.getloadavg; where it fails (OSError) the cores decide alone
-    monkeypatch.setenv("DOTPUZZLE_THREADS", "2")
-    if how == "missing":
-        monkeypatch.delattr(model.os, "getloadavg")
-    else:
-        def fails():
-            raise OSError("no load average")
-        monkeypatch.setattr(model.os, "getloadavg", fails)
-    assert model.threads() == 2
+def test_the_session_is_made_once_when_two_threads_ask_at_once(monkeypatch):
+    """make asks for the session early on a thread of its own while the subject's thread may
+    ask too: one session, the second asker waiting for the first's."""
+    import threading
+    import time
+    made = []
+
+    def slow(path):
+        made.append(path)
+        time.sleep(0.05)
+        return object()
+    monkeypatch.setattr(model, "_session", model.functools.lru_cache(maxsize=4)(slow))
+    got = []
+    ts = [threading.Thread(target=lambda: got.append(model.session("x.onnx")))
+          for _ in range(3)]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join()
+    assert made == ["x.onnx"] and len(got) == 3 and got[0] is got[1] is got[2]

@@ -9,6 +9,13 @@ The filters (lab, bilateral, fdog) are built twice on x86-64, for any CPU (SSE2)
 with AVX2 (setup.py): :func:`kernels` picks the build this CPU can run. Neither uses FMA or
 fast-math, so both give the same bits.
 
+How many cores are free (:func:`free_cores`, for the subject model's session): on Linux the
+busy share of this process's CPUs in /proc/stat over a window the process spends anyway (from
+the import of this module, or the start of the latest ``make``, to the question), less this
+process's own CPU time over it; elsewhere the 1-minute load average. The load average counts
+what waits on the disk and kernel threads in uninterruptible sleep (an idle machine here
+reads 0.8-1.0, top 100% idle): a poor measure of the CPU others use.
+
 Why not OpenMP (``prange``): it needs the compiler's OpenMP runtime at build time (clang on
 macOS has none by default) and GNU OpenMP's threads spin while they wait for each other, which
 on a loaded machine costs CPU time for nothing (docs/benchmarks.md, sections 13 and 14).
@@ -18,6 +25,7 @@ from __future__ import annotations
 import importlib
 import os
 import threading
+import time
 
 
 #: The environment variables that set the kernels' thread count, the first one set winning:
@@ -41,6 +49,84 @@ def usable_cores() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:                  # no sched_getaffinity (macOS, Windows)
         return max(1, os.cpu_count() or 1)
+
+
+#: The shortest window (seconds) over which /proc/stat's busy share is trusted: 10 of its
+#: ticks (USER_HZ is 100) per CPU
+MIN_WINDOW = 0.1
+
+
+def _cpu_ticks():
+    """(busy, all) clock ticks since boot of the CPUs this process may run on, summed, from
+    /proc/stat's per-CPU lines (busy: user, nice, system, irq, softirq, steal; the rest idle
+    and iowait; guest time is already in user); None where there is no /proc/stat."""
+    try:
+        with open("/proc/stat", "rb") as f:
+            lines = f.read().splitlines()
+        mine = os.sched_getaffinity(0)
+    except (OSError, AttributeError):
+        return None
+    busy = total = 0
+    for line in lines:
+        name, _, rest = line.partition(b" ")
+        if not (name.startswith(b"cpu") and name[3:].isdigit() and int(name[3:]) in mine):
+            continue
+        v = [int(x) for x in rest.split()[:8]] + [0] * 8
+        b = v[0] + v[1] + v[2] + v[5] + v[6] + v[7]
+        busy, total = busy + b, total + b + v[3] + v[4]
+    return (busy, total) if total else None
+
+
+def cpu_sample():
+    """Now: (monotonic seconds, this process's CPU seconds, :func:`_cpu_ticks`)."""
+    t = os.times()
+    return time.monotonic(), t.user + t.system, _cpu_ticks()
+
+
+def mark():
+    """Start a window for :func:`free_cores` now (``make`` calls it as it starts)."""
+    global _LATEST
+    _LATEST = cpu_sample()
+
+
+def _restart():
+    # a forked child's CPU times start again from zero: its windows start at the fork
+    global _IMPORTED, _LATEST
+    _IMPORTED = _LATEST = cpu_sample()
+
+
+_IMPORTED = _LATEST = cpu_sample()
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_restart)
+
+
+def used_elsewhere(since, now) -> float | None:
+    """The cores of this process's CPUs that other processes kept busy between two
+    :func:`cpu_sample` samples: the busy share of their ticks times their count, less this
+    process's CPU seconds per second; None without /proc/stat or over less than
+    :data:`MIN_WINDOW`."""
+    (t0, c0, k0), (t1, c1, k1) = since, now
+    if k0 is None or k1 is None or t1 - t0 < MIN_WINDOW or k1[1] <= k0[1]:
+        return None
+    cores = usable_cores()
+    busy = cores * (k1[0] - k0[0]) / (k1[1] - k0[1])
+    return max(0.0, busy - (c1 - c0) / (t1 - t0))
+
+
+def free_cores() -> float:
+    """The cores this process may run on that others leave free: :func:`usable_cores` less
+    :func:`used_elsewhere` since the latest :func:`mark` (or, if that is younger than
+    :data:`MIN_WINDOW`, since this module's import); where that cannot be measured (not
+    Linux), less the 1-minute load average; without either, all of them."""
+    now = cpu_sample()
+    since = _LATEST if now[0] - _LATEST[0] >= MIN_WINDOW else _IMPORTED
+    others = used_elsewhere(since, now)
+    if others is None:
+        try:
+            others = os.getloadavg()[0]
+        except (AttributeError, OSError):        # no load average (Windows)
+            others = 0.0
+    return usable_cores() - others
 
 
 def _has_avx2() -> bool:

@@ -17,12 +17,12 @@ it stays onnxruntime's default.
 from __future__ import annotations
 
 import functools
-import os
+import threading
 
 import numpy as np
 from PIL import Image
 
-from ..image.rows import thread_count, usable_cores
+from ..image.rows import free_cores, thread_count
 from .zoo import SubjectModel, shipped_model
 
 #: onnxruntime's intra-op threads at most (see the module's docstring): two model runs took
@@ -33,9 +33,11 @@ MAX_THREADS = 2
 def threads() -> int:
     """The intra-op threads a session runs on: the image kernels' (``DOTPUZZLE_THREADS``, which
     batch workers set to one each, else the usable cores), at most :data:`MAX_THREADS`, and no
-    more than the cores the machine's 1-minute load average leaves free, rounded (at least
-    one: two threads on two cores take a load of at most 0.5). Decided when a process makes
-    its session (:func:`session`), so a server keeps its first request's count.
+    more than the cores other processes leave free, rounded (at least one):
+    :func:`~dotpuzzle.image.rows.free_cores`, measured on Linux from /proc/stat over the
+    window since the process imported the kernels or began its ``make`` (this process's own
+    CPU time left out), else from the load average. Decided when a process makes its
+    session (:func:`session`), so a server keeps its first request's count.
 
     The network's many small operators each wait for all their threads: on a busy machine a
     second thread waits for a core at every one of them (a load of 3 on 2 cores: 2.9 s for
@@ -44,12 +46,7 @@ def threads() -> int:
     model: a model given with ``--subject-model`` whose operators did depend on it would give
     other bytes on a busy machine)."""
     n = max(1, min(MAX_THREADS, thread_count()))
-    try:
-        busy = os.getloadavg()[0]
-    except (AttributeError, OSError):        # no load average (Windows)
-        return n
-    free = usable_cores() - busy
-    return max(1, min(n, int(free + 0.5)))
+    return max(1, min(n, int(free_cores() + 0.5)))
 
 
 def available() -> bool:
@@ -61,15 +58,25 @@ def available() -> bool:
     return True
 
 
-@functools.lru_cache(maxsize=4)
 def session(path: str):
-    """The onnxruntime ``InferenceSession`` of the model file ``path``, made once a process.
+    """The onnxruntime ``InferenceSession`` of the model file ``path``, made once a process,
+    by whichever thread asks first (``make`` asks early, on a thread of its own, while the
+    photo loads: the others wait for it rather than make a second one).
 
     Raises
     ------
     ImportError
         When onnxruntime is not installed.
     """
+    with _MAKING:
+        return _session(path)
+
+
+_MAKING = threading.Lock()
+
+
+@functools.lru_cache(maxsize=4)
+def _session(path: str):
     import onnxruntime as ort
 
     options = ort.SessionOptions()
