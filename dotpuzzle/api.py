@@ -17,8 +17,11 @@ is :mod:`dotpuzzle.drawing.traced`, the composition of a puzzle's drawing
 """
 from __future__ import annotations
 
+import threading
+import time
 from dataclasses import replace
 
+from .image import rows
 from .image.edges import detect_edges
 from .errors import InputError, UsageError
 from .walk.graph import graph_from_edges
@@ -38,7 +41,7 @@ __all__ = ["Drawing", "JUMPS", "LINE_PER_DOT", "ORIENTATIONS", "PAGES",
            "check_level", "check_make_options", "check_subject", "default_title", "draw", "edges",
            "edges_json", "make", "make_puzzle", "model_for", "params_from", "photo_subject",
            "puzzle_edges", "result_json", "save_json", "subject_drawing", "subject_json",
-           "subject_spec", "trace", "warm_subject_model"]
+           "subject_spec", "trace", "traced_with_subject", "warm_subject_model"]
 
 
 def trace(photo, params: Params = Params(), start=None, end=None, work_size: int = 1024,
@@ -443,20 +446,21 @@ def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int 
     InputError
         A photo or template file that cannot be used, or a photo without contours.
     """
+    rows.mark()                     # the window over which the model's free cores are measured
     tpl = check_make_options(params=params, work_size=work_size, level=level, dots=dots,
                              difficulty=difficulty, template=template, title=title, page=page,
                              orientation=orientation, start=start, end=end, seed=seed,
                              subject=subject, jumps=jumps, subject_model=subject_model)
     model = model_for(subject_model, subject)       # downloaded before any edge work
+    _session_early(model)
     start, end = _floats(start), _floats(end)
     t = Timings()
     if not isinstance(photo, Photo):
         with t("load"):
             photo = load_photo(photo, work_size)
     subject = check_subject(photo, subject)       # refused now, not after the trace
-    drawing = trace(photo, params, start, end, work_size, keep_filtered)
-    drawing = _with_subject(replace(drawing, timings={**t, **drawing.timings}), subject,
-                            model)
+    drawing = traced_with_subject(photo, params, subject, model, start, end, work_size,
+                                  keep_filtered, timings=t)
     puzzle = make_puzzle(drawing, level, dots, difficulty, tpl, title, page, seed,
                          orientation=orientation, subject=drawing.subject, jumps=jumps)
     if puzzle.subject.get("fallback") and not drawing.subject.fallback:
@@ -468,6 +472,86 @@ def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int 
 
 def _floats(xy):
     return None if xy is None else tuple(float(v) for v in xy)
+
+
+def traced_with_subject(photo: Photo, params: Params, subject, model=None, start=None,
+                        end=None, work_size: int = 1024, keep_filtered: bool = False,
+                        timings=None) -> Drawing:
+    """:func:`trace` and the photo's subject (:func:`photo_subject`, timed as ``subject``),
+    the subject found on a thread of its own while this one traces: neither needs the
+    other's result, onnxruntime's runs and the image kernels release the GIL, and the model
+    runs take longer than the trace on one core (docs/benchmarks.md, section 14).
+
+    Errors are raised as the two in turn would raise them: the trace's first (once the
+    subject's thread has ended, so that none is left running), then the subject's.
+    ``timings`` (the load's) come first in the drawing's; the bytes are those of the two
+    in turn."""
+    subject_done = _beside(_found_subject, photo, subject, model, params.subject_method)
+    try:
+        drawing = trace(photo, params, start, end, work_size, keep_filtered)
+    except Exception:
+        subject_done(wait_only=True)
+        raise
+    found, seconds = subject_done()
+    timings = {**(timings or {}), **drawing.timings, "subject": seconds}
+    return replace(drawing, timings=timings, subject=found)
+
+
+def _found_subject(photo, subject, model, method):
+    """The subject of ``photo`` as make uses it, and the seconds it took: a rectangle with
+    nothing found in it falls back to the whole photo."""
+    t0 = time.perf_counter()
+    found = photo_subject(photo, subject, model, method=method)
+    if found.fallback and found.method == "rect":
+        # nothing found in the rectangle: the whole photo, not the rectangle's frame drawn
+        found = _fallen_back(found)
+    return found, time.perf_counter() - t0
+
+
+def _beside(fn, *args):
+    """``fn(*args)`` started on a thread of its own; returns a function that waits for it and
+    returns its result or raises its error in the caller's thread (``wait_only``: only waits).
+    The thread is no daemon: at the interpreter's exit it is waited for, not cut off inside
+    onnxruntime."""
+    out = {}
+
+    def run():
+        try:
+            out["value"] = fn(*args)
+        except BaseException as e:      # raised in the caller's thread below
+            out["error"] = e
+
+    worker = threading.Thread(target=run, name=f"dotpuzzle-{fn.__name__}")
+    worker.start()
+
+    def result(wait_only=False):
+        worker.join()
+        if wait_only:
+            return None
+        if "error" in out:
+            raise out["error"]
+        return out["value"]
+    return result
+
+
+def _session_early(model):
+    """The model's inference session made now on a thread of its own (0.1-0.3 s), while the
+    photo loads and before the subject's thread asks for it; nothing without a model or
+    onnxruntime (the classical stage), or once the session is made."""
+    if model is None:
+        return
+    from .subject import model as stage
+    path = str(model.path)
+    if stage.available() and not stage.made(path):
+        threading.Thread(target=_made_quietly, args=(stage.session, path),
+                         name="dotpuzzle-session").start()
+
+
+def _made_quietly(session, path):
+    try:
+        session(path)
+    except Exception:       # noqa: BLE001 - the subject's thread asks again, and says it
+        pass
 
 
 def _with_subject(drawing: Drawing, subject, model=None) -> Drawing:

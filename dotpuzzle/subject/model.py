@@ -75,6 +75,14 @@ def session(path: str):
 _MAKING = threading.Lock()
 
 
+def made(path: str) -> bool:
+    """Whether the session of ``path`` is made already in this process."""
+    return path in _MADE
+
+
+_MADE = set()
+
+
 @functools.lru_cache(maxsize=4)
 def _session(path: str):
     import onnxruntime as ort
@@ -85,7 +93,9 @@ def _session(path: str):
     options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
     options.add_session_config_entry("session.intra_op.allow_spinning", "0")
     options.log_severity_level = 3          # no warnings on stderr about unused initialisers
-    return ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
+    made = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
+    _MADE.add(path)
+    return made
 
 
 def _resize(plane: np.ndarray, size: tuple[int, int], method) -> np.ndarray:
