@@ -41,7 +41,7 @@ __all__ = ["Drawing", "JUMPS", "LINE_PER_DOT", "ORIENTATIONS", "PAGES",
            "check_level", "check_make_options", "check_subject", "default_title", "draw", "edges",
            "edges_json", "make", "make_puzzle", "model_for", "params_from", "photo_subject",
            "puzzle_edges", "result_json", "save_json", "subject_drawing", "subject_json",
-           "subject_spec", "trace", "traced_with_subject", "warm_subject_model"]
+           "subject_spec", "beside", "trace", "traced_with_subject", "warm_subject_model"]
 
 
 def trace(photo, params: Params = Params(), start=None, end=None, work_size: int = 1024,
@@ -486,7 +486,7 @@ def traced_with_subject(photo: Photo, params: Params, subject, model=None, start
     subject's thread has ended, so that none is left running), then the subject's.
     ``timings`` (the load's) come first in the drawing's; the bytes are those of the two
     in turn."""
-    subject_done = _beside(_found_subject, photo, subject, model, params.subject_method)
+    subject_done = beside(_found_subject, photo, subject, model, params.subject_method)
     try:
         drawing = trace(photo, params, start, end, work_size, keep_filtered)
     except Exception:
@@ -508,9 +508,10 @@ def _found_subject(photo, subject, model, method):
     return found, time.perf_counter() - t0
 
 
-def _beside(fn, *args):
+def beside(fn, *args):
     """``fn(*args)`` started on a thread of its own; returns a function that waits for it and
-    returns its result or raises its error in the caller's thread (``wait_only``: only waits).
+    returns its result or raises its error in the caller's thread (``wait_only``: only waits):
+    how make (and the web's kept drawings) find the subject while the photo is traced.
     The thread is no daemon: at the interpreter's exit it is waited for, not cut off inside
     onnxruntime."""
     out = {}

@@ -8,6 +8,7 @@ Importing this module loads the engine (the pool's fork server preloads it).
 from __future__ import annotations
 
 import contextlib
+import functools
 import pickle
 import time
 from pathlib import Path
@@ -126,9 +127,11 @@ def _digest(path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def _traced(path, name, work_size, kw):
+def _traced(path, name, work_size, kw, early=None):
     """The worker's drawing of the photo for these tracing options (traced on a miss) and
-    the subjects found on it so far."""
+    the subjects found on it so far. ``early`` (:func:`_early`): on a miss, the options'
+    subject is found on a thread of its own while this one traces, as api.make finds it,
+    and kept (the trace's errors first, as in turn)."""
     key = (_digest(path), name, work_size, repr(kw["params"]), kw["start"], kw["end"])
     forget()
     if key not in _DRAWINGS:
@@ -136,16 +139,46 @@ def _traced(path, name, work_size, kw):
         photo = load(path, name, work_size)
         t_load = time.perf_counter() - t0
         api.check_subject(photo, kw.get("subject", "auto"))   # refused before the trace
+        done = None if early is None else api.beside(_timed, early[1], photo)
         try:
             drawing = api.trace(photo, kw["params"], _floats(kw["start"]), _floats(kw["end"]),
                                 work_size)
         except InputError as e:
+            done and done(wait_only=True)
             raise _named(e, path, name) from None
+        except Exception:
+            done and done(wait_only=True)
+            raise
         drawing.timings["load"] = t_load
         _DRAWINGS[key] = (drawing, {}, time.monotonic())
         while len(_DRAWINGS) > _KEEP:
             del _DRAWINGS[next(iter(_DRAWINGS))]
+        if done is not None:
+            _DRAWINGS[key][1][early[0]], drawing.timings["subject"] = done()
     return _DRAWINGS[key]
+
+
+def _timed(find, photo):
+    t0 = time.perf_counter()
+    found = find(photo)
+    return found, time.perf_counter() - t0
+
+
+def _subject_key(opts, kw, mask):
+    """The key of the options' subject among a drawing's (its option, the model's file)."""
+    subject, model = kw.get("subject", "auto"), kw.get("subject_model")
+    skey = ("mask", _digest(mask)) if mask and opts.subject == "mask" else subject
+    return (skey, None if model is None else (model.name, str(model.path)))
+
+
+def _early(opts, kw, mask, found):
+    """What :func:`_traced` finds beside a trace: (the subject's key, how to find it from the
+    photo), unless the subject is given (``found``)."""
+    if found is not None:
+        return None
+    subject, model = kw.get("subject", "auto"), kw.get("subject_model")
+    return _subject_key(opts, kw, mask), functools.partial(
+        _photo_subject, subject=subject, model=model, method=kw["params"].subject_method)
 
 
 def _floats(xy):
@@ -165,7 +198,7 @@ def _preview_make(path, name, opts, work_size, mask=None, found=None):
         drawing, pz = _make(path, name, opts, work_size, mask)
         return drawing, pz, None
     tpl = api.check_make_options(work_size=work_size, **kw)      # before any work, as make
-    drawing, subjects, _ = _traced(path, name, work_size, kw)
+    drawing, subjects, _ = _traced(path, name, work_size, kw, _early(opts, kw, mask, found))
     # what api.make does after trace (the tests hold the two paths to the same bytes)
     import dataclasses
     found = _found(drawing, subjects, opts, kw, mask, found)
@@ -181,8 +214,7 @@ def _found(drawing, subjects, opts, kw, mask, found):
     """The subject of the drawing's photo for these options: kept, given (pickled), or
     found now (and kept)."""
     subject, model = kw.get("subject", "auto"), kw.get("subject_model")
-    skey = ("mask", _digest(mask)) if mask and opts.subject == "mask" else subject
-    skey = (skey, None if model is None else (model.name, str(model.path)))
+    skey = _subject_key(opts, kw, mask)
     if found is not None:
         subjects.setdefault(skey, pickle.loads(found))
     if skey not in subjects:
@@ -370,7 +402,7 @@ def _set_from_drawing(path, name, opts, work_size, kw, job, title, cover, found)
     from ..puzzle.book import book_bytes
     from ..puzzle.layout import puzzle_from_dict, puzzle_to_dict
     tpl = api.check_make_options(work_size=work_size, **kw)
-    drawing, subjects, _ = _traced(path, name, work_size, kw)
+    drawing, subjects, _ = _traced(path, name, work_size, kw, _early(opts, kw, None, found))
     subject = _found(drawing, subjects, opts, kw, None, found)
     plans, span = _plans(job, drawing, tpl)
     puzzles = []

@@ -1,0 +1,136 @@
+"""make finds the subject on a thread of its own while the main thread traces (api.make,
+api.traced_with_subject), the model's session made early: the same results as in turn, the
+errors as in turn (the trace's first), nothing left running."""
+import threading
+import numpy as np
+import pytest
+
+from dotpuzzle import api
+from dotpuzzle.cli.main import main
+from dotpuzzle.errors import InputError, UsageError
+from dotpuzzle.image.load import photo_from_array
+from dotpuzzle.puzzle.page import pdf_bytes
+from dotpuzzle.subject import model as stage
+
+from conftest import SAMPLES
+
+
+@pytest.fixture(scope="module")
+def photo():
+    return api.load_photo(SAMPLES / "chelsea.jpg", work_size=320)
+
+
+def _blank():
+    return photo_from_array(np.full((64, 64, 3), 0.5, np.float32), "blank.png")
+
+
+def _threads_left():
+    return [t for t in threading.enumerate() if t.name.startswith("dotpuzzle-")]
+
+
+def test_the_same_puzzle_as_in_turn(photo):
+    d, pz = api.make(photo, work_size=320, dots=40)
+    traced = api.trace(photo, work_size=320)
+    alone = api._with_subject(traced, "auto")
+    pz2 = api.make_puzzle(alone, dots=40, subject=alone.subject)
+    assert np.array_equal(d.subject.mask, alone.subject.mask)
+    assert pdf_bytes(pz) == pdf_bytes(pz2)
+    assert list(d.timings)[:len(traced.timings)] == list(traced.timings)
+    assert "subject" in d.timings and d.timings["subject"] > 0
+    assert not _threads_left()
+
+
+def test_the_subject_is_found_beside_the_trace(photo, monkeypatch):
+    seen = {}
+    real_find, real_trace = api.photo_subject, api.trace
+
+    def find(*a, **k):
+        seen["subject"] = threading.current_thread()
+        assert seen["tracing"].wait(10)         # the trace began before the subject ended
+        return real_find(*a, **k)
+
+    def trace(*a, **k):
+        seen["tracing"].set()
+        seen["trace"] = threading.current_thread()
+        return real_trace(*a, **k)
+    seen["tracing"] = threading.Event()
+    monkeypatch.setattr(api, "photo_subject", find)
+    monkeypatch.setattr(api, "trace", trace)
+    api.make(photo, work_size=320, dots=40)
+    assert seen["trace"] is threading.main_thread()
+    assert seen["subject"] is not threading.main_thread()
+    assert not _threads_left()
+
+
+def test_the_trace_error_comes_first_and_the_subject_thread_has_ended(monkeypatch):
+    ended = threading.Event()
+
+    def find(*a, **k):
+        ended.set()
+        raise RuntimeError("the subject's error, not the one the user should see")
+    monkeypatch.setattr(api, "photo_subject", find)
+    with pytest.raises(InputError, match="no contours found"):
+        api.make(_blank(), subject="auto")
+    assert ended.is_set() and not _threads_left()
+
+
+@pytest.mark.parametrize("error", [UsageError("a bad subject", param="subject", value="x"),
+                                   InputError("photo.jpg: the subject's own")])
+def test_the_subject_error_reaches_the_caller(photo, monkeypatch, error):
+    def find(*a, **k):
+        raise error
+    monkeypatch.setattr(api, "photo_subject", find)
+    with pytest.raises(type(error)) as got:
+        api.make(photo, work_size=320, dots=40)
+    assert got.value is error
+    assert not _threads_left()
+
+
+def test_the_cli_says_the_subject_error_in_one_line(photo, monkeypatch, tmp_path, capsys):
+    def find(*a, **k):
+        raise InputError(f"{a[0].path}: cannot find its subject")
+    monkeypatch.setattr(api, "photo_subject", find)
+    out = tmp_path / "p.pdf"
+    rc = main(["make", str(SAMPLES / "chelsea.jpg"), "-o", str(out), "--work-size", "320"])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and "cannot find its subject" in err
+    assert "Traceback" not in err and not out.exists()
+
+
+def test_the_session_is_asked_for_before_the_photo_loads(photo, monkeypatch):
+    order = []
+    monkeypatch.setattr(stage, "made", lambda path: False)
+    monkeypatch.setattr(stage, "session",
+                        lambda path: order.append(("session", threading.current_thread().name)))
+    real_load = api.load_photo
+
+    def load(*a, **k):
+        for t in _threads_left():       # the session's thread started before the load
+            t.join()
+        order.append(("load", threading.current_thread().name))
+        return real_load(*a, **k)
+    monkeypatch.setattr(api, "load_photo", load)
+    monkeypatch.setattr(api, "traced_with_subject", lambda *a, **k: (_ for _ in ()).throw(
+        InputError("stop here")))
+    with pytest.raises(InputError, match="stop here"):
+        api.make(SAMPLES / "chelsea.jpg", work_size=320)
+    assert order == [("session", "dotpuzzle-session"), ("load", "MainThread")]
+    order.clear()
+    with pytest.raises(InputError, match="stop here"):        # no model, no session
+        api.make(SAMPLES / "chelsea.jpg", work_size=320, subject="all")
+    assert order == [("load", "MainThread")]
+
+
+def test_a_session_that_fails_early_is_said_by_the_subject(photo, monkeypatch, capsys):
+    # the early thread keeps quiet: the subject's own call raises, as it did in turn
+    calls = []
+
+    def fails(path):
+        calls.append(threading.current_thread().name)
+        raise ImportError("no onnxruntime here")
+    monkeypatch.setattr(stage, "made", lambda path: False)
+    monkeypatch.setattr(stage, "session", fails)
+    with pytest.raises(ImportError):
+        api.make(photo, work_size=320, dots=40)
+    assert "dotpuzzle-session" in calls and len(calls) == 2
+    assert "Traceback" not in capsys.readouterr().err
