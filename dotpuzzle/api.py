@@ -536,21 +536,25 @@ def beside(fn, *args):
 
 
 def _session_early(model):
-    """The model's inference session made now on a thread of its own (0.1-0.3 s), while the
-    photo loads and before the subject's thread asks for it; nothing without a model or
-    onnxruntime (the classical stage), or once the session is made."""
+    """The model's inference session made now on a thread of its own, while the photo loads
+    and the trace begins, before the subject's thread asks for it: onnxruntime's import
+    (0.3 s) and the session (0.1-0.3 s) off the main thread, which holds the GIL for neither
+    (the kernels release it). Nothing without a model or onnxruntime (the classical stage),
+    or once the session is made."""
     if model is None:
         return
+    from importlib.util import find_spec
     from .subject import model as stage
     path = str(model.path)
-    if stage.available() and not stage.made(path):
-        threading.Thread(target=_made_quietly, args=(stage.session, path),
+    if find_spec("onnxruntime") is not None and not stage.made(path):
+        threading.Thread(target=_made_quietly, args=(stage, path),
                          name="dotpuzzle-session").start()
 
 
-def _made_quietly(session, path):
+def _made_quietly(stage, path):
     try:
-        session(path)
+        if stage.available():
+            stage.session(path)
     except Exception:       # noqa: BLE001 - the subject's thread asks again, and says it
         pass
 
