@@ -486,26 +486,48 @@ def traced_with_subject(photo: Photo, params: Params, subject, model=None, start
     subject's thread has ended, so that none is left running), then the subject's.
     ``timings`` (the load's) come first in the drawing's; the bytes are those of the two
     in turn."""
-    subject_done = beside(_found_subject, photo, subject, model, params.subject_method)
+    share = _kernel_share(model, subject, params.subject_method)
+    rows.share(share)
     try:
-        drawing = trace(photo, params, start, end, work_size, keep_filtered)
-    except Exception:
-        subject_done(wait_only=True)
-        raise
+        subject_done = beside(_found_subject, photo, subject, model, params.subject_method,
+                              share is not None)
+        try:
+            drawing = trace(photo, params, start, end, work_size, keep_filtered)
+        except Exception:
+            subject_done(wait_only=True)
+            raise
+    finally:
+        if share is not None:       # the trace failed, or ended first: no limit once done
+            rows.share(None)
     found, seconds = subject_done()
     timings = {**(timings or {}), **drawing.timings, "subject": seconds}
     return replace(drawing, timings=timings, subject=found)
 
 
-def _found_subject(photo, subject, model, method):
+def _found_subject(photo, subject, model, method, shared=False):
     """The subject of ``photo`` as make uses it, and the seconds it took: a rectangle with
-    nothing found in it falls back to the whole photo."""
+    nothing found in it falls back to the whole photo. ``shared``: the kernels' threads
+    were limited while it ran (:func:`_kernel_share`), no longer once it is found."""
     t0 = time.perf_counter()
-    found = photo_subject(photo, subject, model, method=method)
+    try:
+        found = photo_subject(photo, subject, model, method=method)
+    finally:
+        if shared:
+            rows.share(None)
     if found.fallback and found.method == "rect":
         # nothing found in the rectangle: the whole photo, not the rectangle's frame drawn
         found = _fallen_back(found)
     return found, time.perf_counter() - t0
+
+
+def _kernel_share(model, subject, method):
+    """The kernels' threads while the model runs beside them (its session's threads left
+    their cores: :func:`~dotpuzzle.subject.model.kernel_share`); None (no limit) where the
+    subject needs no model run."""
+    if model is None or method != "model" or subject_spec(subject)[0] not in ("auto", "rect"):
+        return None
+    from .subject import model as stage
+    return stage.kernel_share(str(model.path))
 
 
 def beside(fn, *args):

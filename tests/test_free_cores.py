@@ -59,8 +59,8 @@ def test_too_short_a_window_is_not_trusted():
     assert rows.used_elsewhere(since, (11.0, 3.0, (1000, 5200))) == 0.0
 
 
-def _machine(monkeypatch, samples, load=1.0):
-    monkeypatch.setattr(rows, "usable_cores", lambda: 2)
+def _machine(monkeypatch, samples, load=1.0, cores=2):
+    monkeypatch.setattr(rows, "usable_cores", lambda: cores)
     monkeypatch.setattr(rows.os, "getloadavg", lambda: (load, load, load))
     it = iter(samples)
     monkeypatch.setattr(rows, "cpu_sample", lambda: next(it))
@@ -71,9 +71,13 @@ def test_an_idle_machine_with_a_load_average_of_one_has_two_free_cores(monkeypat
     _machine(monkeypatch, [(0.0, 0.0, (0, 0)), (0.5, 0.2, (20, 100))])
     rows.mark()
     assert rows.free_cores() == pytest.approx(2.0)
+
+
+def test_the_model_threads_follow_the_measure_not_the_load_average(monkeypatch):
+    # four idle cores whose load average says two are busy: the model takes half of four
     from dotpuzzle.subject import model
-    monkeypatch.setenv("DOTPUZZLE_THREADS", "2")
-    _machine(monkeypatch, [(0.0, 0.0, (0, 0)), (0.5, 0.2, (20, 100))])
+    monkeypatch.setenv("DOTPUZZLE_THREADS", "4")
+    _machine(monkeypatch, [(0.0, 0.0, (0, 0)), (0.5, 0.2, (40, 200))], load=2.0, cores=4)
     rows.mark()
     assert model.threads() == 2
 
@@ -84,8 +88,9 @@ def test_a_busy_machine_leaves_one(monkeypatch):
     rows.mark()
     assert rows.free_cores() == pytest.approx(2 - (1.2 - 0.2))
     from dotpuzzle.subject import model
-    monkeypatch.setenv("DOTPUZZLE_THREADS", "2")
-    _machine(monkeypatch, [(0.0, 0.0, (0, 0)), (0.5, 0.1, (60, 100))], load=0.0)
+    monkeypatch.setenv("DOTPUZZLE_THREADS", "4")
+    # four cores, three of them busy elsewhere: one thread, not the two of an idle machine
+    _machine(monkeypatch, [(0.0, 0.0, (0, 0)), (0.5, 0.1, (170, 200))], load=0.0, cores=4)
     rows.mark()
     assert model.threads() == 1
 

@@ -134,3 +134,45 @@ def test_a_session_that_fails_early_is_said_by_the_subject(photo, monkeypatch, c
         api.make(photo, work_size=320, dots=40)
     assert "dotpuzzle-session" in calls and len(calls) == 2
     assert "Traceback" not in capsys.readouterr().err
+
+
+def test_the_kernels_leave_the_model_its_cores_while_it_runs(photo, monkeypatch):
+    from dotpuzzle.image import rows
+    monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
+    monkeypatch.setenv("DOTPUZZLE_THREADS", "4")
+    monkeypatch.setattr(stage, "kernel_share", lambda path: 3)
+    seen, traced = {}, threading.Event()
+    real_find, real_trace = api.photo_subject, api.trace
+
+    def find(*a, **k):
+        assert traced.wait(10)
+        return real_find(*a, **k)
+
+    def trace(*a, **k):
+        seen["while the model runs"] = rows.thread_count()
+        traced.set()
+        return real_trace(*a, **k)
+    monkeypatch.setattr(api, "photo_subject", find)
+    monkeypatch.setattr(api, "trace", trace)
+    api.make(photo, work_size=320, dots=40)
+    assert seen == {"while the model runs": 3} and rows.thread_count() == 4
+    seen.clear()
+    traced.clear()
+    api.make(photo, work_size=320, dots=40, subject="all")        # no model: no limit
+    assert seen == {"while the model runs": 4}
+
+
+@pytest.mark.parametrize("free, model_threads, kernels", [
+    (2.0, 1, 1),        # two idle cores: one each
+    (4.0, 2, 2),
+    (8.0, 2, 6),        # the model's threads at most MAX_THREADS
+    (1.2, 1, 1),        # a loaded machine: one each, not fewer
+    (0.3, 1, 1),
+])
+def test_the_split_of_the_free_cores(monkeypatch, free, model_threads, kernels):
+    monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
+    monkeypatch.setenv("DOTPUZZLE_THREADS", "8")
+    monkeypatch.setattr(stage, "free_cores", lambda: free)
+    assert stage.threads() == model_threads
+    monkeypatch.setitem(stage._THREADS, "m.onnx", model_threads)
+    assert stage.kernel_share("m.onnx") == kernels

@@ -260,10 +260,11 @@ def test_session_threads_follow_the_kernels_thread_count(monkeypatch, env, want)
     assert model.threads() == want
 
 
-@pytest.mark.parametrize("free, want", [(2.0, 2), (1.6, 2), (1.5, 2), (1.4, 1), (0.5, 1),
+@pytest.mark.parametrize("free, want", [(4.0, 2), (3.0, 2), (2.9, 1), (2.0, 1), (0.5, 1),
                                         (-7.0, 1)])
 def test_session_threads_leave_a_busy_machine_one(monkeypatch, free, want):
-    # two cores: a second thread only when at least one and a half are free
+    # half the free cores (the kernels beside it take the rest): a second thread only when
+    # at least three are free
     monkeypatch.setenv("DOTPUZZLE_THREADS", "2")
     monkeypatch.setattr(model, "free_cores", lambda: free)
     assert model.threads() == want

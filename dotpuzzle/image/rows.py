@@ -35,12 +35,25 @@ THREADS_ENV = ("DOTPUZZLE_THREADS", "NUMBA_NUM_THREADS")
 
 def thread_count() -> int:
     """How many threads the kernels use: ``DOTPUZZLE_THREADS`` if set (or, failing it,
-    ``NUMBA_NUM_THREADS``), else one per core this process may run on."""
+    ``NUMBA_NUM_THREADS``), else one per core this process may run on; no more than
+    :func:`share` allows while the subject model runs beside them."""
+    n = None
     for name in THREADS_ENV:
         value = os.environ.get(name, "").strip()
         if value.isdigit():
-            return max(1, int(value))
-    return usable_cores()
+            n = max(1, int(value))
+            break
+    n = usable_cores() if n is None else n
+    return n if _SHARE[0] is None else max(1, min(n, _SHARE[0]))
+
+
+_SHARE = [None]
+
+
+def share(n: int | None) -> None:
+    """At most ``n`` threads for the kernels from now on (None: no limit again): ``make``
+    leaves the subject model's threads their cores while it runs beside the trace."""
+    _SHARE[0] = n
 
 
 def usable_cores() -> int:

@@ -33,11 +33,15 @@ MAX_THREADS = 2
 def threads() -> int:
     """The intra-op threads a session runs on: the image kernels' (``DOTPUZZLE_THREADS``, which
     batch workers set to one each, else the usable cores), at most :data:`MAX_THREADS`, and no
-    more than the cores other processes leave free, rounded (at least one):
-    :func:`~dotpuzzle.image.rows.free_cores`, measured on Linux from /proc/stat over the
-    window since the process imported the kernels or began its ``make`` (this process's own
-    CPU time left out), else from the load average. Decided when a process makes its
-    session (:func:`session`), so a server keeps its first request's count.
+    more than half the cores other processes leave free, rounded (at least one): ``make``
+    runs the model beside the trace, whose kernels take the other half
+    (:func:`kernel_share`). The free cores are :func:`~dotpuzzle.image.rows.free_cores`,
+    measured on Linux from /proc/stat over the window since the process imported the
+    kernels or began its ``make`` (this process's own CPU time left out), else from the
+    load average. Decided when a process makes its session (:func:`session`), so a server
+    keeps its first request's count. On 2 cores, loaded (a load of 5.8), the model and the
+    trace beside each other on one thread each took 0.88x the time of the two in turn
+    (docs/benchmarks.md, section 14).
 
     The network's many small operators each wait for all their threads: on a busy machine a
     second thread waits for a core at every one of them (a load of 3 on 2 cores: 2.9 s for
@@ -46,7 +50,13 @@ def threads() -> int:
     model: a model given with ``--subject-model`` whose operators did depend on it would give
     other bytes on a busy machine)."""
     n = max(1, min(MAX_THREADS, thread_count()))
-    return max(1, min(n, int(free_cores() + 0.5)))
+    return max(1, min(n, int(free_cores() / 2 + 0.5)))
+
+
+def kernel_share(path: str) -> int:
+    """The kernels' threads while the session of ``path`` runs beside them (``make``): the
+    free cores its threads leave, at least one."""
+    return max(1, int(free_cores() + 0.5) - _THREADS.get(path, 1))
 
 
 def available() -> bool:
@@ -81,6 +91,7 @@ def made(path: str) -> bool:
 
 
 _MADE = set()
+_THREADS: dict = {}         # the intra-op threads of each session made
 
 
 @functools.lru_cache(maxsize=4)
@@ -88,7 +99,7 @@ def _session(path: str):
     import onnxruntime as ort
 
     options = ort.SessionOptions()
-    options.intra_op_num_threads = threads()
+    options.intra_op_num_threads = _THREADS[path] = threads()
     options.inter_op_num_threads = 1
     options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
     options.add_session_config_entry("session.intra_op.allow_spinning", "0")
