@@ -396,8 +396,12 @@ def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int 
     """A whole connect-the-dots puzzle from a photo: what ``dotpuzzle make`` does.
 
     Every option is checked (:func:`check_make_options`) before the photo is read, and the
-    subject against the photo once it is loaded (:func:`check_subject`); then :func:`trace`,
-    :func:`photo_subject` and :func:`make_puzzle` do the work.
+    subject against the photo once it is loaded (:func:`check_subject`); then :func:`trace`
+    and :func:`photo_subject`, beside each other (:func:`traced_with_subject`: the subject
+    on a thread of its own, the model's session begun on another as make starts, before the
+    photo loads), and :func:`make_puzzle` do the work. The ``--json`` timings of the two
+    overlap: each stage's are its own wall seconds, and ``total`` their sum, more than the
+    seconds make took.
 
     Parameters
     ----------
