@@ -172,10 +172,12 @@ def draw(photo, *, params: Params = Params(), work_size: int = 1024, level=None,
         with t("load"):
             photo = load_photo(photo, work_size)
     subject = check_subject(photo, subject)
-    drawing = trace(photo, params, start, end, work_size, keep_filtered=keep_filtered)
-    drawing = replace(drawing, timings={**t, **drawing.timings})
-    if subject_spec(subject)[0] != "all":
-        drawing = _subject_traced(_with_subject(drawing, subject, model))
+    if subject_spec(subject)[0] == "all":
+        drawing = trace(photo, params, start, end, work_size, keep_filtered=keep_filtered)
+        drawing = replace(drawing, timings={**t, **drawing.timings})
+    else:
+        drawing = _subject_traced(traced_with_subject(photo, params, subject, model, start,
+                                                      end, work_size, keep_filtered, t))
         if drawing.subject.fallback:
             # make's fallback: the whole photo (not a rectangle found empty drawn as a frame)
             drawing = replace(drawing, subject=_fallen_back(drawing.subject))
