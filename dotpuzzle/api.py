@@ -399,11 +399,8 @@ def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int 
 
     Every option is checked (:func:`check_make_options`) before the photo is read, and the
     subject against the photo once it is loaded (:func:`check_subject`); then :func:`trace`
-    and :func:`photo_subject`, beside each other (:func:`traced_with_subject`: the subject
-    on a thread of its own, the model's session begun on another as make starts, before the
-    photo loads), and :func:`make_puzzle` do the work. The ``--json`` timings of the two
-    overlap: each stage's are its own wall seconds, and ``total`` their sum, more than the
-    seconds make took.
+    beside :func:`photo_subject` (:func:`traced_with_subject`; the model's session begun as
+    make starts) and :func:`make_puzzle` do the work.
 
     Parameters
     ----------
@@ -452,7 +449,6 @@ def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int 
     InputError
         A photo or template file that cannot be used, or a photo without contours.
     """
-    rows.mark()                     # the window over which the model's free cores are measured
     tpl = check_make_options(params=params, work_size=work_size, level=level, dots=dots,
                              difficulty=difficulty, template=template, title=title, page=page,
                              orientation=orientation, start=start, end=end, seed=seed,
@@ -491,7 +487,8 @@ def traced_with_subject(photo: Photo, params: Params, subject, model=None, start
     Errors are raised as the two in turn would raise them: the trace's first (once the
     subject's thread has ended, so that none is left running), then the subject's.
     ``timings`` (the load's) come first in the drawing's; the bytes are those of the two
-    in turn."""
+    in turn. The two stages' timings overlap: each is its own wall seconds, and the
+    ``--json`` ``total``, their sum, is more than the seconds make took."""
     share = _kernel_share(model, subject, params.subject_method)
     rows.share(share)
     try:
@@ -568,7 +565,9 @@ def _session_early(model):
     and the trace begins, before the subject's thread asks for it: onnxruntime's import
     (0.3 s) and the session (0.1-0.3 s) off the main thread, which holds the GIL for neither
     (the kernels release it). Nothing without a model or onnxruntime (the classical stage),
-    or once the session is made."""
+    or once the session is made. The window over which the free cores are measured (the
+    session's threads) starts here, unless too short (:func:`~dotpuzzle.image.rows.free_cores`)."""
+    rows.mark()
     if model is None:
         return
     from importlib.util import find_spec
