@@ -17,8 +17,11 @@ is :mod:`dotpuzzle.drawing.traced`, the composition of a puzzle's drawing
 """
 from __future__ import annotations
 
+import threading
+import time
 from dataclasses import replace
 
+from .image import rows
 from .image.edges import detect_edges
 from .errors import InputError, UsageError
 from .walk.graph import graph_from_edges
@@ -38,7 +41,7 @@ __all__ = ["Drawing", "JUMPS", "LINE_PER_DOT", "ORIENTATIONS", "PAGES",
            "check_level", "check_make_options", "check_subject", "default_title", "draw", "edges",
            "edges_json", "make", "make_puzzle", "model_for", "params_from", "photo_subject",
            "puzzle_edges", "result_json", "save_json", "subject_drawing", "subject_json",
-           "subject_spec", "trace", "warm_subject_model"]
+           "subject_spec", "beside", "trace", "traced_with_subject", "warm_subject_model"]
 
 
 def trace(photo, params: Params = Params(), start=None, end=None, work_size: int = 1024,
@@ -169,10 +172,12 @@ def draw(photo, *, params: Params = Params(), work_size: int = 1024, level=None,
         with t("load"):
             photo = load_photo(photo, work_size)
     subject = check_subject(photo, subject)
-    drawing = trace(photo, params, start, end, work_size, keep_filtered=keep_filtered)
-    drawing = replace(drawing, timings={**t, **drawing.timings})
-    if subject_spec(subject)[0] != "all":
-        drawing = _subject_traced(_with_subject(drawing, subject, model))
+    if subject_spec(subject)[0] == "all":
+        drawing = trace(photo, params, start, end, work_size, keep_filtered=keep_filtered)
+        drawing = replace(drawing, timings={**t, **drawing.timings})
+    else:
+        drawing = _subject_traced(traced_with_subject(photo, params, subject, model, start,
+                                                      end, work_size, keep_filtered, t))
         if drawing.subject.fallback:
             # make's fallback: the whole photo (not a rectangle found empty drawn as a frame)
             drawing = replace(drawing, subject=_fallen_back(drawing.subject))
@@ -393,8 +398,9 @@ def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int 
     """A whole connect-the-dots puzzle from a photo: what ``dotpuzzle make`` does.
 
     Every option is checked (:func:`check_make_options`) before the photo is read, and the
-    subject against the photo once it is loaded (:func:`check_subject`); then :func:`trace`,
-    :func:`photo_subject` and :func:`make_puzzle` do the work.
+    subject against the photo once it is loaded (:func:`check_subject`); then :func:`trace`
+    beside :func:`photo_subject` (:func:`traced_with_subject`; the model's session begun as
+    make starts) and :func:`make_puzzle` do the work.
 
     Parameters
     ----------
@@ -448,15 +454,15 @@ def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int 
                              orientation=orientation, start=start, end=end, seed=seed,
                              subject=subject, jumps=jumps, subject_model=subject_model)
     model = model_for(subject_model, subject)       # downloaded before any edge work
+    _session_early(model)
     start, end = _floats(start), _floats(end)
     t = Timings()
     if not isinstance(photo, Photo):
         with t("load"):
             photo = load_photo(photo, work_size)
     subject = check_subject(photo, subject)       # refused now, not after the trace
-    drawing = trace(photo, params, start, end, work_size, keep_filtered)
-    drawing = _with_subject(replace(drawing, timings={**t, **drawing.timings}), subject,
-                            model)
+    drawing = traced_with_subject(photo, params, subject, model, start, end, work_size,
+                                  keep_filtered, timings=t)
     puzzle = make_puzzle(drawing, level, dots, difficulty, tpl, title, page, seed,
                          orientation=orientation, subject=drawing.subject, jumps=jumps)
     if puzzle.subject.get("fallback") and not drawing.subject.fallback:
@@ -468,6 +474,116 @@ def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int 
 
 def _floats(xy):
     return None if xy is None else tuple(float(v) for v in xy)
+
+
+def traced_with_subject(photo: Photo, params: Params, subject, model=None, start=None,
+                        end=None, work_size: int = 1024, keep_filtered: bool = False,
+                        timings=None) -> Drawing:
+    """:func:`trace` and the photo's subject (:func:`photo_subject`, timed as ``subject``),
+    the subject found on a thread of its own while this one traces: neither needs the
+    other's result, onnxruntime's runs and the image kernels release the GIL, and the model
+    runs take longer than the trace on one core (docs/benchmarks.md, section 14).
+
+    Errors are raised as the two in turn would raise them: the trace's first (once the
+    subject's thread has ended, so that none is left running), then the subject's.
+    ``timings`` (the load's) come first in the drawing's; the bytes are those of the two
+    in turn. The two stages' timings overlap: each is its own wall seconds, and the
+    ``--json`` ``total``, their sum, is more than the seconds make took."""
+    share = _kernel_share(model, subject, params.subject_method)
+    rows.share(share)
+    try:
+        subject_done = beside(_found_subject, photo, subject, model, params.subject_method,
+                              share is not None)
+        try:
+            drawing = trace(photo, params, start, end, work_size, keep_filtered)
+        except Exception:
+            subject_done(wait_only=True)
+            raise
+    finally:
+        if share is not None:       # the trace failed, or ended first: no limit once done
+            rows.share(None)
+    found, seconds = subject_done()
+    timings = {**(timings or {}), **drawing.timings, "subject": seconds}
+    return replace(drawing, timings=timings, subject=found)
+
+
+def _found_subject(photo, subject, model, method, shared=False):
+    """The subject of ``photo`` as make uses it, and the seconds it took: a rectangle with
+    nothing found in it falls back to the whole photo. ``shared``: the kernels' threads
+    were limited while it ran (:func:`_kernel_share`), no longer once it is found."""
+    t0 = time.perf_counter()
+    try:
+        found = photo_subject(photo, subject, model, method=method)
+    finally:
+        if shared:
+            rows.share(None)
+    if found.fallback and found.method == "rect":
+        # nothing found in the rectangle: the whole photo, not the rectangle's frame drawn
+        found = _fallen_back(found)
+    return found, time.perf_counter() - t0
+
+
+def _kernel_share(model, subject, method):
+    """The kernels' threads while the model runs beside them (its session's threads left
+    their cores: :func:`~dotpuzzle.subject.model.kernel_share`); None (no limit) where the
+    subject needs no model run."""
+    if model is None or method != "model" or subject_spec(subject)[0] not in ("auto", "rect"):
+        return None
+    from .subject import model as stage
+    return stage.kernel_share(str(model.path))
+
+
+def beside(fn, *args):
+    """``fn(*args)`` started on a thread of its own; returns a function that waits for it and
+    returns its result or raises its error in the caller's thread (``wait_only``: only waits):
+    how make (and the web's kept drawings) find the subject while the photo is traced.
+    The thread is no daemon: at the interpreter's exit it is waited for, not cut off inside
+    onnxruntime."""
+    out = {}
+
+    def run():
+        try:
+            out["value"] = fn(*args)
+        except BaseException as e:      # raised in the caller's thread below
+            out["error"] = e
+
+    worker = threading.Thread(target=run, name=f"dotpuzzle-{fn.__name__}")
+    worker.start()
+
+    def result(wait_only=False):
+        worker.join()
+        if wait_only:
+            return None
+        if "error" in out:
+            raise out["error"]
+        return out["value"]
+    return result
+
+
+def _session_early(model):
+    """The model's inference session made now on a thread of its own, while the photo loads
+    and the trace begins, before the subject's thread asks for it: onnxruntime's import
+    (0.3 s) and the session (0.1-0.3 s) off the main thread, which holds the GIL for neither
+    (the kernels release it). Nothing without a model or onnxruntime (the classical stage),
+    or once the session is made. The window over which the free cores are measured (the
+    session's threads) starts here, unless too short (:func:`~dotpuzzle.image.rows.free_cores`)."""
+    rows.mark()
+    if model is None:
+        return
+    from importlib.util import find_spec
+    from .subject import model as stage
+    path = str(model.path)
+    if find_spec("onnxruntime") is not None and not stage.made(path):
+        threading.Thread(target=_made_quietly, args=(stage, path),
+                         name="dotpuzzle-session").start()
+
+
+def _made_quietly(stage, path):
+    try:
+        if stage.available():
+            stage.session(path)
+    except Exception:       # noqa: BLE001 - the subject's thread asks again, and says it
+        pass
 
 
 def _with_subject(drawing: Drawing, subject, model=None) -> Drawing:
