@@ -116,13 +116,9 @@ def test_optimal_vertices_kernel_against_the_count_by_count_search(seed):
     assert len(got) == k and np.array_equal(got, want)
 
 
-@pytest.mark.parametrize("seed", range(3))
-def test_offenders_against_every_chord(seed):
-    """Only the chords a dot comes near are measured in numpy: the same pairs as all."""
+def _every_offender(xy, gap, clear):
+    """:func:`chords._offenders` from the K x K distances and every chord."""
     from dotpuzzle.puzzle import chords
-    rng = np.random.default_rng(seed)
-    xy = np.cumsum(rng.normal(0, 1.5, (150, 2)), axis=0)
-    gap, clear = 0.8, 0.6
     d = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1))
     np.fill_diagonal(d, np.inf)
     want = {(int(i), int(j)) for i, j in zip(*np.nonzero(np.triu(d < gap)))}
@@ -132,8 +128,33 @@ def test_offenders_against_every_chord(seed):
         for j in np.flatnonzero(dist < clear):
             end = i if d[j, i] <= d[j, i + 1] else i + 1
             want.add((min(int(j), end), max(int(j), end)))
+    return sorted(want)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_offenders_against_every_chord(seed):
+    """Only the chords a dot comes near are measured in numpy: the same pairs as all."""
+    from dotpuzzle.puzzle import chords
+    rng = np.random.default_rng(seed)
+    xy = np.cumsum(rng.normal(0, 1.5, (150, 2)), axis=0)
+    gap, clear = 0.8, 0.6
     got = chords._offenders(xy, gap, clear)
-    assert got == sorted(want) and len(got) > 5
+    assert got == _every_offender(xy, gap, clear) and len(got) > 5
+
+
+@pytest.mark.parametrize("gap", [0.75, 1.25])
+def test_offenders_leave_dots_exactly_the_gap_apart(gap):
+    """Dots on a grid of quarter millimetres, many pairs exactly ``gap`` apart (0.75 along
+    an axis, 1.25 as 0.75 by 1): closer than the gap offends, exactly the gap does not."""
+    from dotpuzzle.puzzle import chords
+    rng = np.random.default_rng(7)
+    xy = np.round(np.cumsum(rng.normal(0, 1.5, (200, 2)), axis=0) * 4) / 4
+    clear = 0.2
+    got = chords._offenders(xy, gap, clear)
+    assert got == _every_offender(xy, gap, clear)
+    d = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1))
+    ties = {(int(i), int(j)) for i, j in zip(*np.nonzero(np.triu(d == gap, 1)))}
+    assert len(ties - set(got)) >= 5 and any(d[i, j] < gap for i, j in got)
 
 
 def test_first_fit_and_spot_against_every_distance():

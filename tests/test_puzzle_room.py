@@ -156,6 +156,18 @@ def test_a_number_on_the_line_is_placed_again_off_it():
     _assert_reads(q, idx, boxes, placed, on_line)
 
 
+def _every_segment(xy, clear):
+    """(segment i, dot j) for every dot within ``clear`` of every segment, in order."""
+    want = []
+    for i in range(len(xy) - 1):
+        a, ab = xy[i], xy[i + 1] - xy[i]
+        t = np.clip(((xy - a) @ ab) / max(float(ab @ ab), 1e-12), 0, 1)
+        dist = np.hypot(*(a + t[:, None] * ab - xy).T)
+        dist[[i, i + 1]] = np.inf
+        want += [(i, int(j)) for j in np.flatnonzero(dist < clear)]
+    return want
+
+
 @pytest.mark.parametrize("seed", [0, 1])
 def test_ambiguous_pairs_against_every_segment(seed):
     """Only the segments a dot comes near are measured: the same (segment, dot) pairs, in
@@ -163,12 +175,30 @@ def test_ambiguous_pairs_against_every_segment(seed):
     rng = np.random.default_rng(seed)
     xy = np.round(np.cumsum(rng.normal(0, 1.2, (300, 2)), axis=0) * 2) / 2
     xy[[40, 41]] = xy[[10, 11]]
-    want = []
-    for i in range(len(xy) - 1):
-        a, ab = xy[i], xy[i + 1] - xy[i]
-        t = np.clip(((xy - a) @ ab) / max(float(ab @ ab), 1e-12), 0, 1)
-        dist = np.hypot(*(a + t[:, None] * ab - xy).T)
-        dist[[i, i + 1]] = np.inf
-        want += [(i, int(j)) for j in np.flatnonzero(dist < 0.5)]
+    want = _every_segment(xy, 0.5)
     assert ambiguous_pairs(xy, 0.5) == want and len(want) > 20
     assert ambiguous_pairs(xy[:2], 0.5) == [] and ambiguous_pairs(xy[:0], 0.5) == []
+
+
+def test_ambiguous_pairs_finds_dots_just_inside_the_clearance_past_an_end():
+    """Dots a hair inside the clearance of a segment, on its line past either end and
+    square to it at an end: the farthest from its middle a dot can touch it (its half
+    length and the clearance), found as measuring every segment finds them."""
+    clear = 0.5
+    rng = np.random.default_rng(5)
+    # a path of long steps far apart, so that only the probes come near a segment
+    path = np.column_stack([np.arange(12) * 9.0, 20 * (np.arange(12) % 2)])
+    probes, touched = [], []
+    for i in range(0, 11, 2):
+        a, b = path[i], path[i + 1]
+        u = (b - a) / np.hypot(*(b - a))
+        n = np.array([-u[1], u[0]])
+        inside = clear * (1 - rng.uniform(1e-3, 1e-2, 3))
+        probes += [b + u * inside[0], a - u * inside[1], b + n * inside[2]]
+        touched += [i] * 3
+    # the probes after the path, each far from the next (their own segments cross nothing)
+    probes = np.array(probes)
+    xy = np.vstack([path, probes])
+    want = _every_segment(xy, clear)
+    assert ambiguous_pairs(xy, clear) == want
+    assert {(i, len(path) + j) for j, i in enumerate(touched)} <= set(want)

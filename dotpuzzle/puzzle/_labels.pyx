@@ -23,6 +23,8 @@ cdef uint64_t _LOW32 = 0xFFFFFFFF
 #: _overlaps' cells are this many times narrower (and lower) than the reach of an overlap:
 #: the (2 _SUB + 1)^2 cells round a box hold fewer boxes that cannot meet it
 cdef Py_ssize_t _SUB = 2
+#: _bins' grids have at most this many cells a point (and a few), their cells grown to fit
+cdef double _CELLS_PER_POINT = 4.0
 
 
 # -- numpy's Generator draws from a block of PCG64's raw words (draws.py) -------------------
@@ -82,10 +84,16 @@ def draws(const uint64_t[::1] raw, int64_t[::1] st, const int64_t[::1] ns):
 # -- boxes on a grid ------------------------------------------------------------------------
 
 cdef tuple _bins(const double[::1] x, const double[::1] y, double cell, double tall=0.0):
-    """Points binned on a grid of cells ``cell`` wide (and ``tall`` high, default as wide)
-    from their least x and y: the grid's origin and size, each cell's range
-    ``start[g]:start[g + 1]`` of ``members`` (the points in cell order, stable), and each
-    point's cell."""
+    """Points binned on a grid of cells at least ``cell`` wide (and ``tall`` high, default
+    as wide) from their least x and y: the grid's origin and size, each cell's range
+    ``start[g]:start[g + 1]`` of ``members`` (the points in cell order, stable), each
+    point's cell, and the cell's width and height.
+
+    The cells grow (doubled) until the grid has at most :data:`_CELLS_PER_POINT` cells a
+    point (and a few): tiny or empty boxes would otherwise ask for more cells than memory.
+    A cell larger than asked holds all that the asked one did, so the callers, which look
+    at the cells round a point, still meet every point they must, only more that fail
+    their exact test."""
     if tall <= 0:
         tall = cell
     cdef Py_ssize_t n = x.shape[0], m, g
@@ -95,6 +103,9 @@ cdef tuple _bins(const double[::1] x, const double[::1] y, double cell, double t
         ly = min(ly, y[m])
         hx = max(hx, x[m])
         hy = max(hy, y[m])
+    cdef double most = _CELLS_PER_POINT * n + 16.0
+    while ((hx - lx) / cell + 1.0) * ((hy - ly) / tall + 1.0) > most:
+        cell, tall = 2.0 * cell, 2.0 * tall
     cdef Py_ssize_t nx = <Py_ssize_t>((hx - lx) / cell) + 1
     cdef Py_ssize_t ny = <Py_ssize_t>((hy - ly) / tall) + 1
     of_, start_ = np.empty(n, np.int64), np.zeros(nx * ny + 1, np.int64)
@@ -109,19 +120,18 @@ cdef tuple _bins(const double[::1] x, const double[::1] y, double cell, double t
     for m in range(n):
         members[fill[of[m]]] = m
         fill[of[m]] += 1
-    return lx, ly, nx, ny, start_, members_, of_
+    return lx, ly, nx, ny, start_, members_, of_, cell, tall
 
 
 def _dot_hits(const double[:, ::1] flat, const double[:, ::1] xy, const double[::1] radii,
               double reach):
     """Whether each box meets a dot's disc, and how many dots lie within ``reach`` of its
-    centre (a little more: a bound). The dots are binned on a grid of cells ``reach`` wide,
-    so each box looks at the 3 x 3 cells around its centre."""
+    centre (a little more: a bound). The dots are binned on a grid of cells at least
+    ``reach`` wide, so each box looks at the 3 x 3 cells around its centre."""
     cdef Py_ssize_t n = flat.shape[0], b, g, p, m, xx, yy, gx, gy
-    cdef double cell = reach * 1.001 + 1e-9
-    lx_, ly_, nx_, ny_, start_, members_, _ = _bins(np.ascontiguousarray(xy[:, 0]),
-                                                    np.ascontiguousarray(xy[:, 1]), cell)
-    cdef double lx = lx_, ly = ly_
+    lx_, ly_, nx_, ny_, start_, members_, _, cell_, _ = _bins(
+        np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1]), reach * 1.001 + 1e-9)
+    cdef double lx = lx_, ly = ly_, cell = cell_
     cdef Py_ssize_t nx = nx_, ny = ny_
     cdef const int64_t[::1] start = start_, members = members_
     hits_, near_ = np.zeros(n, np.bool_), np.zeros(n, np.int64)
@@ -170,19 +180,23 @@ cdef inline bint _nearer(double x0, double y0, double x1, double y1, double px, 
 
 def _misattached(const double[:, :, ::1] cand, const double[:, ::1] xy, double reach,
                  double limit, double slack):
-    """:func:`labels.misattached` over every dot's candidates ``cand`` (K, C, 4): whether a
-    box lies nearer another dot than its own by more than ``limit`` less ``slack``. Only the
-    dots within ``reach`` of a box's own can be (labels.py's bound): the dots are binned on
-    a grid of cells ``reach`` wide, and each dot's boxes look at the 3 x 3 cells around it."""
+    """:func:`labels.misattached` over every dot's candidates ``cand`` (K, C, 4) of the dots
+    ``xy`` (K, 2): whether a box lies nearer another dot than its own by more than ``limit``
+    less ``slack``. Only the dots within ``reach`` of a box's own can be (labels.py's
+    bound): the dots are binned on a grid of cells at least ``reach`` wide, and each dot's
+    boxes look at the 3 x 3 cells around it."""
     cdef Py_ssize_t k = cand.shape[0], C = cand.shape[1], i, c, g, p, m, xx, yy, gx, gy
+    # the loops below read xy[i] for every dot of cand's and cand[i, c, 3] unchecked
+    if xy.shape[0] != k or xy.shape[1] != 2 or cand.shape[2] != 4:
+        raise ValueError(f"xy ({xy.shape[0]}, {xy.shape[1]}) must have a row (x, y) per dot "
+                         f"of cand ({k}, {C}, {cand.shape[2]}), (K, C, 4)")
     bad_ = np.zeros((k, C), np.bool_)
-    if k < 2:
+    if k == 0:
         return bad_
     cdef uint8_t[:, ::1] bad = bad_.view(np.uint8)
-    cdef double cell = reach * 1.001 + 1e-9
-    lx_, ly_, nx_, ny_, start_, members_, _ = _bins(np.ascontiguousarray(xy[:, 0]),
-                                                    np.ascontiguousarray(xy[:, 1]), cell)
-    cdef double lx = lx_, ly = ly_, own, bound
+    lx_, ly_, nx_, ny_, start_, members_, _, cell_, _ = _bins(
+        np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1]), reach * 1.001 + 1e-9)
+    cdef double lx = lx_, ly = ly_, cell = cell_, own, bound
     cdef Py_ssize_t nx = nx_, ny = ny_
     cdef const int64_t[::1] start = start_, members = members_
     with nogil:
@@ -247,8 +261,8 @@ def _overlaps(const double[:, ::1] flat, const int64_t[::1] owner, const int64_t
     cdef double wide = width, tall = height
     if slack >= 0:
         wide, tall = width + _MERGE_GAP * height + slack, height + slack
-    _, _, nx_, ny_, start_, members_, of_ = _bins(cx, cy, (wide * 1.001 + 1e-9) / _SUB,
-                                                  (tall * 1.001 + 1e-9) / _SUB)
+    _, _, nx_, ny_, start_, members_, of_, _, _ = _bins(cx, cy, (wide * 1.001 + 1e-9) / _SUB,
+                                                        (tall * 1.001 + 1e-9) / _SUB)
     cdef Py_ssize_t nx = nx_, ny = ny_, gx, gy
     cdef const int64_t[::1] start = start_, members = members_, of = of_
     # the boxes in cell order, copied so that a cell's boxes lie side by side

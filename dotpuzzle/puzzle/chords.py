@@ -343,15 +343,19 @@ def _inserted(q, rest, rest_tags, gap, clear):
 
 def _offenders(xy, gap, clear):
     """Pairs of dots that break a rule: closer than ``gap`` (not neighbours), or a dot within
-    ``clear`` of a chord it is not on (with the chord's nearer end)."""
-    xy = np.asarray(xy, float)
+    ``clear`` of a chord it is not on (with the chord's nearer end).
+
+    The distances are taken in float64, whatever ``xy``'s dtype (its callers pass float64,
+    so the pairs are those of their own arithmetic)."""
+    xy = np.asarray(xy, np.float64)
     # the pairs a k-d tree finds near (a bound with room for rounding), kept by the same
     # hypot the K x K distances took: the same pairs, without the matrix
     near = cKDTree(xy).query_pairs(gap * (1 + 1e-9) + 1e-12, output_type="ndarray")
     near = near[np.hypot(*(xy[near[:, 0]] - xy[near[:, 1]]).T) < gap] if len(near) else near
     out = {(int(i), int(j)) for i, j in near}
 
-    def d(j, i):
+    def apart(j, i):
+        """Dot j's distance to dot i, as the K x K matrix's hypot took it."""
         return np.hypot(xy[j, 0] - xy[i, 0], xy[j, 1] - xy[i, 1])
     # the exact distances only for the chords some dot comes near (a bound with room for
     # rounding picks them), so that the pairs stay those of the numpy arithmetic
@@ -359,7 +363,7 @@ def _offenders(xy, gap, clear):
         dist = _to_segment(xy, xy[i], xy[i + 1])
         dist[[i, i + 1]] = np.inf
         for j in np.flatnonzero(dist < clear):
-            end = i if d(j, i) <= d(j, i + 1) else i + 1
+            end = i if apart(j, i) <= apart(j, i + 1) else i + 1
             out.add((min(int(j), end), max(int(j), end)))
     return sorted(out)
 

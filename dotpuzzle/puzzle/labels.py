@@ -132,23 +132,34 @@ def misattached(cand, xy, slack=0.0):
     Returns
     -------
     ndarray of bool, shape (K, C) or (K,)
+
+    Raises
+    ------
+    ValueError
+        Where ``xy`` is not (K, 2) for the K dots of ``cand``, or a box is not 4 numbers.
     """
     cand = np.asarray(cand, float)
     xy = np.asarray(xy, float)
     one = cand.ndim == 2
+    if cand.ndim not in (2, 3) or cand.shape[-1] != 4 \
+            or xy.shape != (len(cand), 2) and not (len(cand) == 0 and xy.size == 0):
+        raise ValueError(f"misattached: xy {xy.shape} must be (K, 2) for the K dots of cand "
+                         f"{cand.shape}, (K, C, 4) or (K, 4)")
     cand = np.ascontiguousarray(cand[:, None, :] if one else cand, np.float64)
     k, C = cand.shape[:2]
     bad = np.zeros((k, C), bool)
-    if k > 1:
+    if k > 0:
         own = box_distance(cand, xy[:, None, :])
         centre = 0.5 * (cand[..., :2] + cand[..., 2:])
         half = 0.5 * np.hypot(cand[..., 2] - cand[..., 0], cand[..., 3] - cand[..., 1])
-        # a dot nearer a box than its own lies within own + half its diagonal of its centre
+        # a dot m that counts lies nearer the box than own - MISATTACH_MM + slack, so within
+        # that and half the box's diagonal of its centre, and by the triangle inequality
+        # within reach (+ the slack beyond MISATTACH_MM) of the box's own dot: the kernel
+        # looks only at the dots that near, each tested exactly, so it finds all that count
         reach = np.hypot(*(centre - xy[:, None, :]).transpose(2, 0, 1)) + half + own
-        # the dots that near each box's, binned (_misattached): the pairs of all the boxes'
-        # dots within the largest reach, tested box by box, took a puzzle's placement 40%
-        bad = _misattached(cand, np.ascontiguousarray(xy, np.float64), float(reach.max()),
-                           MISATTACH_MM, float(slack))
+        reach = float(reach.max()) + max(float(slack) - MISATTACH_MM, 0.0)
+        bad = _misattached(cand, np.ascontiguousarray(xy, np.float64), reach, MISATTACH_MM,
+                           float(slack))
     return bad[:, 0] if one else bad
 
 
@@ -255,8 +266,9 @@ def line_cover(flat, line_pts, line_step):
     hi = np.maximum(line_pts.max(axis=0), flat[:, 2:].max(axis=0)) + 1.0 + line_step
     shape = np.ceil((hi - lo) / cell).astype(int) + 2
     gi = ((line_pts - lo) / cell).astype(int)
-    # the counts in 32 bits and summed in place (a line of fewer than 2^31 samples): the
-    # table over the whole page took a quarter of the placement's time in 64
+    # exact in 32 bits: each sum of the table counts some of the line's samples, of which
+    # there are fewer than 2^31; bincount gives each cell its number of samples, as adding
+    # one per sample does
     grid = np.bincount(gi[:, 1] * shape[0] + gi[:, 0], minlength=shape[0] * shape[1])
     sat = np.zeros((shape[1] + 1, shape[0] + 1), np.int32)
     np.cumsum(grid.reshape(shape[1], shape[0]), axis=0, dtype=np.int32, out=sat[1:, 1:])
@@ -524,9 +536,27 @@ def admit_misread(out, cand, cost, covers, xy, allow, far=None):
 
 
 def _near(boxes, mine):
-    """Those of ``boxes`` (n, 4) that may overlap or read as one with one of ``mine`` (m, 4):
-    within the merging gap and :data:`READ_SLACK_MM` (and a micrometre) of their extent, so
-    that :func:`admit_misread` tests a few hundred boxes fewer for each label."""
+    """Those of ``boxes`` that may overlap or read as one with one of ``mine``, so that
+    :func:`admit_misread` tests a few hundred boxes fewer for each label.
+
+    A box that overlaps one of ``mine`` meets their extent; one that reads as one with it
+    (:func:`_merging` at :data:`READ_SLACK_MM`) lies less than :data:`MERGE_GAP` times the
+    lower box's height plus the slack beside it. So every such box lies within that gap, at
+    the tallest of ``mine``, the slack and a micrometre for rounding, of their extent.
+
+    Parameters
+    ----------
+    boxes : ndarray, shape (n, 4)
+        The placed labels.
+    mine : ndarray, shape (m, 4)
+        One label's candidates.
+
+    Returns
+    -------
+    ndarray, shape (n', 4)
+        The boxes within that margin of ``mine``'s extent, in their order (all of
+        ``boxes`` when either is empty).
+    """
     if len(mine) == 0 or len(boxes) == 0:
         return boxes
     m = MERGE_GAP * float((mine[:, 3] - mine[:, 1]).max()) + READ_SLACK_MM + 1e-3

@@ -584,7 +584,9 @@ def _label_sizes(n, fpt):
 
 @functools.lru_cache(maxsize=64)
 def _sizes_of(n, fpt):
-    # asked again for every placement of nearly the same dots: reportlab's widths, once
+    """:func:`_label_sizes`, cached: the placement asks again for nearly the same dots, and
+    reportlab's widths of the same numbers at the same size do not change (callers copy the
+    cached array, so it is never written)."""
     h = DIGIT_HEIGHT * fpt * PT_MM
     return np.array([[stringWidth(str(i), BOLD if i in (1, n) else REGULAR, fpt) * PT_MM, h]
                      for i in range(1, n + 1)])
