@@ -382,7 +382,92 @@ def test_misattached_kernel_against_every_dot(seed):
         assert 0 < want.sum() < want.size
         assert np.array_equal(L.misattached(cand, xy, slack), want)
         assert np.array_equal(L.misattached(cand[:, 5], xy, slack), want[:, 5])
-    assert not L.misattached(cand[:1], xy[:1]).any()
+
+
+def test_misattached_of_one_dot_is_tested_in_the_kernel(monkeypatch):
+    """A lone dot's boxes go through the kernel too (no shortcut before it), and none is
+    nearer another dot, even where the slack exceeds the rule (its own dot must not count)."""
+    xy, sizes, radius, *_ = _case(0, k=3)
+    cand = L.candidate_boxes(xy, sizes, radius)[0]
+    calls = []
+
+    def kernel(*args):
+        calls.append(args[0].shape)
+        return _misattached(*args)
+    _misattached = L._misattached
+    monkeypatch.setattr(L, "_misattached", kernel)
+    for slack in (0.0, 1.0):
+        assert not L.misattached(cand[:1], xy[:1], slack).any()
+        assert not L.misattached(cand[:1, 0], xy[:1], slack).any()
+    assert calls == [(1, cand.shape[1], 4), (1, 1, 4)] * 2
+    assert L.misattached(cand[:0], xy[:0]).shape == (0, cand.shape[1])
+
+
+def test_misattached_beyond_the_rule_at_any_slack():
+    """With a slack beyond :data:`MISATTACH_MM` a box may lie nearer a dot farther than its
+    own dot's reach: the same boxes as testing every dot, at several such slacks."""
+    xy = np.array([[0., 0.], [3.9, .5]])
+    cand = np.array([[[1, 0, 2, 1.]], [[3.9, .5, 3.9, .5]]])
+    assert L.misattached(cand, xy, 1.0).tolist() == [[True], [False]]
+    assert _ref_misattached(cand, xy, 1.0).tolist() == [[True], [False]]
+    # dot 1 three reaches of dot 0's box away (its reach 3.3 mm), 8 mm from the box
+    far = np.array([[0., 0.], [10., .5]])
+    cand = np.array([[[1, 0, 2, 1.]], [[10., .5, 10., .5]]])
+    assert _ref_misattached(cand, far, 10.0).tolist() == [[True], [False]]
+    assert L.misattached(cand, far, 10.0).tolist() == [[True], [False]]
+    xy, sizes, radius, *_ = _case(1, k=80, side=200.0)
+    cand = L.candidate_boxes(xy, sizes, radius)[0]
+    for slack in (0.5, 2.0, 6.0):
+        want = _ref_misattached(cand, xy, slack)
+        assert 0 < want.sum() < want.size
+        assert np.array_equal(L.misattached(cand, xy, slack), want)
+
+
+def test_misattached_names_xy_and_cand_where_they_disagree():
+    """xy must be a row (x, y) per dot of cand: else a ValueError naming both, from the
+    function and from its kernel (which reads without bounds checks)."""
+    xy, sizes, radius, *_ = _case(0, k=5)
+    cand = L.candidate_boxes(xy, sizes, radius)[0]
+    for c, p in ((cand, xy[:4]), (cand, np.vstack([xy, xy[:1]])), (cand, xy[:, :1]),
+                 (cand[..., :3], xy), (cand[:, 0], xy[:3]), (cand[0, 0], xy[:1])):
+        with pytest.raises(ValueError, match=r"xy .*cand"):
+            L.misattached(c, p)
+    for p in (xy[:4], np.hstack([xy, xy])):
+        with pytest.raises(ValueError, match=r"xy .*cand"):
+            L._misattached(np.ascontiguousarray(cand), np.ascontiguousarray(p), 10.0,
+                           L.MISATTACH_MM, 0.0)
+
+
+def test_grids_stay_small_for_tiny_and_empty_boxes():
+    """Boxes of no width or height, dots far apart: the kernels' grids grow their cells to
+    a few per point instead of asking for more memory than there is, and answer as testing
+    every pair does."""
+    xy = np.array([[0., 0.], [200., 200.]])
+    dots = np.concatenate([xy, xy + 1e-4], 1)[:, None]
+    assert L.misattached(dots, xy).tolist() == [[False], [False]]
+    flat = np.array([[0, 0, 1, 0], [.5, 0, 1.5, 0], [0, 50, 1, 50.]])
+    for merging in (False, True):
+        ptr, nbr = L.conflicts(flat, np.arange(3), np.ones(3, bool), merging)
+        assert ptr.tolist() == [0, 0, 0, 0] and len(nbr) == 0
+    # pairs of dots a hair apart across a page, each box a point or a hair wide beside its
+    # dot: the same answers as every pair (misattached only past the rule's slack)
+    rng = np.random.default_rng(0)
+    p = rng.uniform(0, 300, (200, 2))
+    xy = np.vstack([p, p + rng.uniform(-1e-5, 1e-5, (200, 2))])
+    low = xy + rng.uniform(-2e-5, 2e-5, (400, 2))
+    flat = np.hstack([low, low + rng.choice([0, 1e-6], (400, 2))])
+    for slack in (0.0, 0.2):
+        want = _ref_misattached(flat[:, None], xy, slack)
+        assert want.any() == (slack > 0)
+        assert np.array_equal(L.misattached(flat[:, None], xy, slack), want)
+    owner, ok = np.arange(400), rng.random(400) < 0.9
+    for merging in (False, True):
+        want = _ref_rows(flat, owner, ok, merging)
+        assert _rows(*L.conflicts(flat, owner, ok, merging)) == want
+        assert sum(map(len, want)) > (100 if merging else -1)
+    radii, area = np.full(400, 1e-6), (0, 0, 300, 300)
+    assert np.array_equal(L.allowed_boxes(flat, xy, radii, area),
+                          _ref_allowed(flat, xy, radii, area))
 
 
 def test_line_cover_counts_the_samples_under_each_grown_box():
@@ -414,3 +499,107 @@ def test_admit_misread_looks_only_past_boxes_that_cannot_meet_its_own():
         meet = ((a[..., 0] < b[..., 2]) & (b[..., 0] < a[..., 2]) & (a[..., 1] < b[..., 3])
                 & (b[..., 1] < a[..., 3])) | L._merging(a, b, L.READ_SLACK_MM)
         assert not meet.any() and len(out) > 0
+
+
+def _rows(ptr, nbr):
+    """Each box's row of :func:`labels.conflicts`, as a set, and that the row has no box twice."""
+    rows = [nbr[ptr[j]:ptr[j + 1]].tolist() for j in range(len(ptr) - 1)]
+    assert all(len(r) == len(set(r)) for r in rows)
+    return [set(r) for r in rows]
+
+
+def _ref_rows(flat, owner, allowed, merging):
+    """Every pair of allowed boxes of different dots that overlap, or read as one with
+    ``merging`` (at :data:`READ_SLACK_MM`)."""
+    a, b = flat[:, None], flat[None]
+    meet = (a[..., 0] < b[..., 2]) & (b[..., 0] < a[..., 2]) & (a[..., 1] < b[..., 3]) \
+        & (b[..., 1] < a[..., 3])
+    if merging:
+        meet |= L._merging(a, b, L.READ_SLACK_MM)
+    meet &= (owner[:, None] != owner[None]) & allowed[:, None] & allowed[None]
+    return [set(np.flatnonzero(row).tolist()) for row in meet]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_conflicts_against_every_pair_of_tall_and_flat_boxes(seed):
+    """Boxes of mixed widths and heights, tall and flat, and pairs of boxes as wide as the
+    widest and as high as the highest side by side, a hair either side of the merging gap
+    (their centres farthest apart of all that read as one): the same rows as testing every
+    pair, with merging and without, each box once in a row."""
+    rng = np.random.default_rng(seed)
+    n = 500
+    c = np.round(rng.uniform(0, 40, (n, 2)), 2)
+    wh = np.where(rng.random((n, 1)) < 0.5, [[4.0, 0.6]], [[0.6, 4.0]]) \
+        * rng.uniform(0.2, 1.5, (n, 2))
+    flat = np.hstack([c - wh / 2, c + wh / 2])
+    owner = rng.integers(0, n // 4, n)
+    allowed = rng.random(n) < 0.85
+    W, H = wh.max(axis=0)
+    for j, t in enumerate([-0.003, -0.001, 0.001, 0.003, 0.0045, 0.006] * 2):
+        x, y = flat[2 * j, :2]
+        flat[2 * j] = [x, y, x + W, y + H]
+        flat[2 * j + 1] = flat[2 * j] + W + L.MERGE_GAP * H + t
+        flat[2 * j + 1, [1, 3]] = y, y + H
+        owner[2 * j:2 * j + 2] = n + 2 * j, n + 2 * j + 1
+        allowed[2 * j:2 * j + 2] = True
+    for merging in (False, True):
+        want = _ref_rows(flat, owner, allowed, merging)
+        got = _rows(*L.conflicts(flat, owner, allowed, merging))
+        assert got == want and sum(map(len, want)) > 100
+    assert _ref_rows(flat, owner, allowed, True) != _ref_rows(flat, owner, allowed, False)
+
+
+def test_near_keeps_the_boxes_at_its_margins_edge():
+    """Boxes beside the candidates of several heights, each a hair either side of the
+    farthest they may read as one (a quarter of the height and the placement's slack): the
+    boxes :func:`labels._near` leaves out neither overlap nor read as one with any of them,
+    and those that read as one are kept."""
+    for h in (1.2, 1.8, 2.6, 4.0):
+        mine = np.array([[10.0, 10.0, 11.6, 10.0 + h], [13.0, 9.5, 16.0, 9.5 + h],
+                         [12.0, 14.0, 13.0, 14.0 + 0.8 * h]])
+        edge = L.MERGE_GAP * h + L.READ_SLACK_MM
+        boxes = []
+        for t in (-0.004, -0.002, -0.0005, 0.0005, 0.002):
+            for b in mine[:2]:
+                right = b[2] + edge + t
+                boxes += [[right, b[1], right + 1.5, b[3]],
+                          [b[0] - edge - t - 1.5, b[1] + 0.3 * h, b[0] - edge - t, b[3] + 0.3 * h]]
+        boxes = np.array(boxes)
+        kept = L._near(boxes, mine)
+        out = boxes[~(boxes[:, None, :] == kept[None, :, :]).all(axis=2).any(axis=1)]
+        a = mine[:, None, :]
+        merge = L._merging(a, boxes[None], L.READ_SLACK_MM).any(axis=0)
+        assert merge.sum() >= 8 and len(out) > 0
+        assert not L._merging(a, out[None], L.READ_SLACK_MM).any()
+        assert (boxes[merge][:, None, :] == kept[None]).all(axis=2).any(axis=1).all()
+
+
+def test_repair_and_admit_misread_given_far_do_as_computing_it(monkeypatch):
+    """The misattached candidates :func:`labels._repaired` passes on: :func:`labels.repair`
+    and :func:`labels.admit_misread` given them make the same state, labels and random
+    draws as computing them themselves."""
+    import copy
+    xy, line = _hairpin(3.0, 3.0, n=150)
+    sizes = np.array([[1.6 * len(str(i)), 1.8] for i in range(1, 301)])
+    repair, admit, seen = L.repair, L.admit_misread, []
+
+    def checked_repair(ch, cand, xy, allowed, cost, trouble, rng, steps=None, far=None):
+        rng2 = copy.deepcopy(rng)
+        own = repair(ch, cand, xy, allowed, cost, trouble, rng2, steps)
+        new = repair(ch, cand, xy, allowed, cost, trouble, rng, steps, far=far)
+        for f in ("cost", "ptr", "nbr", "choice", "overlap"):
+            assert np.array_equal(getattr(own, f), getattr(new, f)), f
+        assert rng.bit_generator.state == rng2.bit_generator.state
+        seen.append("repair")
+        return new
+
+    def checked_admit(out, cand, cost, covers, xy, allow, far=None):
+        own = admit(out, cand, cost, covers, xy, allow)
+        new = admit(out, cand, cost, covers, xy, allow, far)
+        assert all(np.array_equal(a, b) for a, b in zip(own, new))
+        seen.append("admit")
+        return new
+    monkeypatch.setattr(L, "repair", checked_repair)
+    monkeypatch.setattr(L, "admit_misread", checked_admit)
+    L.place_labels(xy, sizes, 0.6, (0.0, 0.0, 600.0, 100.0), line, 0.25)
+    assert seen == ["repair", "admit"]
