@@ -23,8 +23,9 @@ cdef uint64_t _LOW32 = 0xFFFFFFFF
 #: _overlaps' cells are this many times narrower (and lower) than the reach of an overlap:
 #: the (2 _SUB + 1)^2 cells round a box hold fewer boxes that cannot meet it
 cdef Py_ssize_t _SUB = 2
-#: _bins' grids have at most this many cells a point (and a few), their cells grown to fit
-cdef double _CELLS_PER_POINT = 4.0
+#: _bins' grids have at most this many cells a point, and _CELLS_ANY more (half a megabyte
+#: of counts, more than a page of puzzle asks for), their cells grown to fit
+cdef double _CELLS_PER_POINT = 4.0, _CELLS_ANY = 65536.0
 
 
 # -- numpy's Generator draws from a block of PCG64's raw words (draws.py) -------------------
@@ -90,7 +91,8 @@ cdef tuple _bins(const double[::1] x, const double[::1] y, double cell, double t
     point's cell, and the cell's width and height.
 
     The cells grow (doubled) until the grid has at most :data:`_CELLS_PER_POINT` cells a
-    point (and a few): tiny or empty boxes would otherwise ask for more cells than memory.
+    point and :data:`_CELLS_ANY` more: tiny or empty boxes would otherwise ask for more
+    cells than memory holds.
     A cell larger than asked holds all that the asked one did, so the callers, which look
     at the cells round a point, still meet every point they must, only more that fail
     their exact test."""
@@ -103,7 +105,7 @@ cdef tuple _bins(const double[::1] x, const double[::1] y, double cell, double t
         ly = min(ly, y[m])
         hx = max(hx, x[m])
         hy = max(hy, y[m])
-    cdef double most = _CELLS_PER_POINT * n + 16.0
+    cdef double most = _CELLS_PER_POINT * n + _CELLS_ANY
     while ((hx - lx) / cell + 1.0) * ((hy - ly) / tall + 1.0) > most:
         cell, tall = 2.0 * cell, 2.0 * tall
     cdef Py_ssize_t nx = <Py_ssize_t>((hx - lx) / cell) + 1
