@@ -44,7 +44,8 @@ def drawing_of(photo: Path, subject, cache: Path | None):
     key = cache / f"{photo.stem}.pkl" if cache else None
     if key is not None and key.exists():
         return pickle.loads(key.read_bytes())
-    drawing = api._with_subject(api.trace(str(photo), api.Params()), subject)
+    drawing = api.traced_with_subject(api.load_photo(str(photo), 1024), api.Params(), subject,
+                                      api.model_for(None, subject))
     if key is not None:
         cache.mkdir(parents=True, exist_ok=True)
         key.write_bytes(pickle.dumps(drawing))

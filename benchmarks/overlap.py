@@ -16,6 +16,7 @@ import argparse
 import os
 import statistics
 import time
+from dataclasses import replace
 
 from dotpuzzle import api
 from dotpuzzle.image import rows
@@ -29,12 +30,8 @@ VARIANTS = [f"{o}{m}{k}" for o in ("turn", "beside") for m in (1, 2) for k in (1
 def sessions():
     """The shipped model's session on 1 and 2 intra-op threads."""
     path, made = str(shipped_model().path), {}
-    real = stage.threads
     for m in (1, 2):
-        stage.threads = lambda m=m: m
-        stage._session.cache_clear()
-        made[m] = stage._session(path)
-    stage.threads = real
+        made[m] = stage._session(path, m)
     return made
 
 
@@ -51,16 +48,16 @@ def photo_of(path):
 
 def one(variant, photo, made):
     order, m, k = variant[:-2], int(variant[-2]), int(variant[-1])
-    stage.session = lambda path: made[m]
+    stage.session = lambda path, n=None: made[m]
     if order == "beside":
-        stage.kernel_share = lambda path: k
-        return api.traced_with_subject(photo, Params(), "auto", shipped_model())
-    rows.share(k)
+        return api.traced_with_subject(photo, Params(), "auto", shipped_model(), kernels=k)
+    lift = rows.share(k)
     try:
         drawing = api.trace(photo, Params())
     finally:
-        rows.share(None)
-    return api._with_subject(drawing, "auto", shipped_model())
+        lift()
+    found = api.photo_subject(drawing.photo, "auto", shipped_model())
+    return replace(drawing, subject=found)
 
 
 def main(argv=None):

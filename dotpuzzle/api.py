@@ -20,6 +20,7 @@ from __future__ import annotations
 import threading
 import time
 from dataclasses import replace
+from importlib.util import find_spec
 
 from .image import rows
 from .image.edges import detect_edges
@@ -37,11 +38,12 @@ from .subject.zoo import check_model, resolve_model, shipped_model
 from .walk.path import find_path
 from .timing import Timings
 
-__all__ = ["Drawing", "JUMPS", "LINE_PER_DOT", "ORIENTATIONS", "PAGES",
-           "check_level", "check_make_options", "check_subject", "default_title", "draw", "edges",
-           "edges_json", "make", "make_puzzle", "model_for", "params_from", "photo_subject",
-           "puzzle_edges", "result_json", "save_json", "subject_drawing", "subject_json",
-           "subject_spec", "beside", "trace", "traced_with_subject", "warm_subject_model"]
+__all__ = ["Drawing", "JUMPS", "LINE_PER_DOT", "ORIENTATIONS", "PAGES", "beside",
+           "check_level", "check_make_options", "check_subject", "default_title", "draw",
+           "edges", "edges_json", "make", "make_puzzle", "model_for", "params_from",
+           "photo_subject", "puzzle_edges", "result_json", "save_json", "subject_drawing",
+           "subject_json", "subject_spec", "trace", "traced_with_subject",
+           "warm_subject_model"]
 
 
 def trace(photo, params: Params = Params(), start=None, end=None, work_size: int = 1024,
@@ -454,15 +456,8 @@ def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int 
                              orientation=orientation, start=start, end=end, seed=seed,
                              subject=subject, jumps=jumps, subject_model=subject_model)
     model = model_for(subject_model, subject)       # downloaded before any edge work
-    _session_early(model)
-    start, end = _floats(start), _floats(end)
-    t = Timings()
-    if not isinstance(photo, Photo):
-        with t("load"):
-            photo = load_photo(photo, work_size)
-    subject = check_subject(photo, subject)       # refused now, not after the trace
-    drawing = traced_with_subject(photo, params, subject, model, start, end, work_size,
-                                  keep_filtered, timings=t)
+    drawing = _made_drawing(photo, params, subject, model, _floats(start), _floats(end),
+                            work_size, keep_filtered)
     puzzle = make_puzzle(drawing, level, dots, difficulty, tpl, title, page, seed,
                          orientation=orientation, subject=drawing.subject, jumps=jumps)
     if puzzle.subject.get("fallback") and not drawing.subject.fallback:
@@ -472,86 +467,166 @@ def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int 
     return drawing, puzzle
 
 
+def _made_drawing(photo, params, subject, model, start, end, work_size, keep_filtered):
+    """make's drawing, its subject found: the model's session begun on a thread of its own
+    before the photo loads (:func:`_session_early`) and waited for before this returns,
+    whatever is raised (a child forked later would inherit its lock held); the subject
+    checked against the photo before the trace."""
+    kernels, session_done = _session_early(model, subject, params.subject_method)
+    try:
+        t = Timings()
+        if not isinstance(photo, Photo):
+            with t("load"):
+                photo = load_photo(photo, work_size)
+        subject = check_subject(photo, subject)       # refused now, not after the trace
+        return traced_with_subject(photo, params, subject, model, start, end, work_size,
+                                   keep_filtered, timings=t, kernels=kernels)
+    finally:
+        session_done(wait_only=True)
+
+
 def _floats(xy):
     return None if xy is None else tuple(float(v) for v in xy)
 
 
 def traced_with_subject(photo: Photo, params: Params, subject, model=None, start=None,
                         end=None, work_size: int = 1024, keep_filtered: bool = False,
-                        timings=None) -> Drawing:
+                        timings=None, kernels=None) -> Drawing:
     """:func:`trace` and the photo's subject (:func:`photo_subject`, timed as ``subject``),
-    the subject found on a thread of its own while this one traces: neither needs the
-    other's result, onnxruntime's runs and the image kernels release the GIL, and the model
-    runs take longer than the trace on one core (docs/benchmarks.md, section 14).
+    the subject found on a thread of its own (:func:`beside`) while this one traces: neither
+    needs the other's result, onnxruntime's runs and the image kernels release the GIL, and
+    the model runs take longer than the trace on one core (docs/benchmarks.md, section 14).
 
-    Errors are raised as the two in turn would raise them: the trace's first (once the
-    subject's thread has ended, so that none is left running), then the subject's.
-    ``timings`` (the load's) come first in the drawing's; the bytes are those of the two
-    in turn. The two stages' timings overlap: each is its own wall seconds, and the
-    ``--json`` ``total``, their sum, is more than the seconds make took."""
-    share = _kernel_share(model, subject, params.subject_method)
-    rows.share(share)
+    The endpoints are checked before the subject's thread starts; then errors are raised as
+    the two in turn would raise them: the trace's first (once the subject's thread has
+    ended, so that none is left running, a KeyboardInterrupt too), then the subject's. The
+    subject stage's notices (no onnxruntime) are said only once the trace has succeeded.
+    The bytes are those of the two in turn. The two stages' timings overlap: each is its
+    own wall seconds, and the ``--json`` ``total``, their sum, is more than make took.
+
+    Parameters
+    ----------
+    photo : Photo
+    params : Params
+    subject : str, (x0, y0, x1, y1) or ndarray
+        Checked already (:func:`check_subject`).
+    model : SubjectModel, optional
+        The model ``auto`` and a rectangle use (:func:`model_for`).
+    start, end : (x, y), optional
+        The line's endpoints in the photo's own pixels; both or neither.
+    work_size : int
+    keep_filtered : bool
+    timings : dict, optional
+        The seconds so far (the load's), first in the drawing's.
+    kernels : int, optional
+        The kernels' threads while the model runs (default: the split of
+        :func:`~dotpuzzle.subject.model.split`, where a model runs).
+
+    Returns
+    -------
+    Drawing
+        With ``subject`` set; a rectangle with nothing found in it falls back to the whole
+        photo.
+
+    Raises
+    ------
+    UsageError, InputError
+        As :func:`trace`, then as :func:`photo_subject`.
+    """
+    _check_pair(start, end)             # a usage error at once, not after the model's run
+    if start is not None:
+        _check_point("start", start, photo)
+        _check_point("end", end, photo)
+    if kernels is None:
+        kernels = _kernel_share(model, subject, params.subject_method)
+    notices = []
+    subject_done = beside(_found_subject, photo, subject, model, params.subject_method,
+                          notices, kernels=kernels)
     try:
-        subject_done = beside(_found_subject, photo, subject, model, params.subject_method,
-                              share is not None)
-        try:
-            drawing = trace(photo, params, start, end, work_size, keep_filtered)
-        except Exception:
-            subject_done(wait_only=True)
-            raise
+        drawing = trace(photo, params, start, end, work_size, keep_filtered)
+    except BaseException:               # KeyboardInterrupt too: the thread is awaited
+        subject_done(wait_only=True)
+        raise
+    from .subject.find import say
+    try:
+        found, seconds = subject_done()
     finally:
-        if share is not None:       # the trace failed, or ended first: no limit once done
-            rows.share(None)
-    found, seconds = subject_done()
+        say(notices)                    # as in turn: after the trace, before its error
     timings = {**(timings or {}), **drawing.timings, "subject": seconds}
     return replace(drawing, timings=timings, subject=found)
 
 
-def _found_subject(photo, subject, model, method, shared=False):
+def _found_subject(photo, subject, model, method, notices):
     """The subject of ``photo`` as make uses it, and the seconds it took: a rectangle with
-    nothing found in it falls back to the whole photo. ``shared``: the kernels' threads
-    were limited while it ran (:func:`_kernel_share`), no longer once it is found."""
+    nothing found in it falls back to the whole photo. The stage's notices go to
+    ``notices`` (said by the caller)."""
+    from .subject.find import notices_kept
     t0 = time.perf_counter()
-    try:
+    with notices_kept(notices):
         found = photo_subject(photo, subject, model, method=method)
-    finally:
-        if shared:
-            rows.share(None)
     if found.fallback and found.method == "rect":
         # nothing found in the rectangle: the whole photo, not the rectangle's frame drawn
         found = _fallen_back(found)
     return found, time.perf_counter() - t0
 
 
+def _runs_model(model, subject, method) -> bool:
+    return (model is not None and method == "model"
+            and subject_spec(subject)[0] in ("auto", "rect"))
+
+
 def _kernel_share(model, subject, method):
-    """The kernels' threads while the model runs beside them (its session's threads left
-    their cores: :func:`~dotpuzzle.subject.model.kernel_share`); None (no limit) where the
+    """The kernels' threads while the model runs beside them (the free cores its session's
+    threads leave: :func:`~dotpuzzle.subject.model.split`); None (no limit) where the
     subject needs no model run."""
-    if model is None or method != "model" or subject_spec(subject)[0] not in ("auto", "rect"):
+    if not _runs_model(model, subject, method):
         return None
     from .subject import model as stage
-    return stage.kernel_share(str(model.path))
+    return stage.split(str(model.path))[1]
 
 
-def beside(fn, *args):
-    """``fn(*args)`` started on a thread of its own; returns a function that waits for it and
-    returns its result or raises its error in the caller's thread (``wait_only``: only waits):
-    how make (and the web's kept drawings) find the subject while the photo is traced.
-    The thread is no daemon: at the interpreter's exit it is waited for, not cut off inside
-    onnxruntime."""
+def beside(fn, *args, kernels=None):
+    """``fn(*args)`` started on a thread of its own: how make (and the web's kept drawings)
+    find the subject while the photo is traced.
+
+    Parameters
+    ----------
+    fn : callable
+    *args
+        Its arguments.
+    kernels : int, optional
+        At most this many threads for the kernels the calling thread runs until ``fn``
+        has returned (:func:`~dotpuzzle.image.rows.share`): the model's threads keep
+        their cores. Other threads' kernels are not limited.
+
+    Returns
+    -------
+    result : callable
+        Waits for the thread, then returns ``fn``'s result or raises its error in the
+        caller's thread (``result(wait_only=True)``: only waits). The thread is no daemon,
+        and the callers here always wait for it, even when the trace beside it raises
+        (a KeyboardInterrupt too), so none is left running once they return; the CLI ends
+        with ``os._exit``, which would not wait for it.
+    """
     out = {}
+    lift = rows.share(kernels) if kernels is not None else _no_wait
 
     def run():
         try:
             out["value"] = fn(*args)
         except BaseException as e:      # raised in the caller's thread below
             out["error"] = e
+        finally:
+            lift()                      # the model is done: the kernels' cores back
 
-    worker = threading.Thread(target=run, name=f"dotpuzzle-{fn.__name__}")
+    worker = threading.Thread(target=run, name=f"dotpuzzle-{fn.__name__.lstrip('_')}")
     worker.start()
 
     def result(wait_only=False):
-        worker.join()
+        try:
+            worker.join()
+        finally:
+            lift()
         if wait_only:
             return None
         if "error" in out:
@@ -560,41 +635,44 @@ def beside(fn, *args):
     return result
 
 
-def _session_early(model):
-    """The model's inference session made now on a thread of its own, while the photo loads
+def _session_early(model, subject, method):
+    """The model's inference session begun now on a thread of its own, while the photo loads
     and the trace begins, before the subject's thread asks for it: onnxruntime's import
     (0.3 s) and the session (0.1-0.3 s) off the main thread, which holds the GIL for neither
-    (the kernels release it). Nothing without a model or onnxruntime (the classical stage),
-    or once the session is made. The window over which the free cores are measured (the
-    session's threads) starts here, unless too short (:func:`~dotpuzzle.image.rows.free_cores`)."""
+    (the kernels release it). The window over which the free cores are measured starts
+    here, unless too short (:func:`~dotpuzzle.image.rows.free_cores`); the split of them
+    between the model and the kernels is decided here, once, on the calling thread.
+
+    Returns
+    -------
+    kernels : int or None
+        The kernels' threads while the model runs (None: no model runs).
+    wait : callable
+        Waits for the session's thread (nothing where none was started): make waits for
+        it before it returns, so that no thread holds the session's lock at a later fork.
+    """
     rows.mark()
-    if model is None:
-        return
-    from importlib.util import find_spec
+    if not _runs_model(model, subject, method):
+        return None, _no_wait
     from .subject import model as stage
     path = str(model.path)
-    if find_spec("onnxruntime") is not None and not stage.made(path):
-        threading.Thread(target=_made_quietly, args=(stage, path),
-                         name="dotpuzzle-session").start()
+    n_model, kernels = stage.split(path)
+    try:
+        present = find_spec("onnxruntime") is not None
+    except (ValueError, ImportError):       # a stub module without a spec: not usable
+        present = False
+    if not present or stage.made(path):
+        return kernels, _no_wait
+    return kernels, beside(_session, stage, path, n_model)
 
 
-def _made_quietly(stage, path):
+def _no_wait(wait_only=False):
+    return None
+
+
+def _session(stage, path, n_threads):
     try:
         if stage.available():
-            stage.session(path)
+            stage.session(path, n_threads)
     except Exception:       # noqa: BLE001 - the subject's thread asks again, and says it
         pass
-
-
-def _with_subject(drawing: Drawing, subject, model=None) -> Drawing:
-    """The drawing with its photo's subject found (timed as ``subject``); a rectangle with
-    nothing found in it falls back to the whole photo."""
-    t = Timings()
-    with t("subject"):
-        found = photo_subject(drawing.photo, subject, model,
-                              method=drawing.params.subject_method)
-    drawing.timings.update(t)
-    if found.fallback and found.method == "rect":
-        # nothing found in the rectangle: the whole photo, not the rectangle's frame drawn
-        found = _fallen_back(found)
-    return replace(drawing, subject=found)

@@ -28,10 +28,16 @@ def _threads_left():
     return [t for t in threading.enumerate() if t.name.startswith("dotpuzzle-")]
 
 
+def _in_turn(drawing, subject="auto"):
+    # the subject found after the trace, on this thread: what make did before the overlap
+    from dataclasses import replace
+    return replace(drawing, subject=api.photo_subject(drawing.photo, subject))
+
+
 def test_the_same_puzzle_as_in_turn(photo):
     d, pz = api.make(photo, work_size=320, dots=40)
     traced = api.trace(photo, work_size=320)
-    alone = api._with_subject(traced, "auto")
+    alone = _in_turn(traced)
     pz2 = api.make_puzzle(alone, dots=40, subject=alone.subject)
     assert np.array_equal(d.subject.mask, alone.subject.mask)
     assert pdf_bytes(pz) == pdf_bytes(pz2)
@@ -101,7 +107,7 @@ def test_the_session_is_asked_for_before_the_photo_loads(photo, monkeypatch):
     order = []
     monkeypatch.setattr(stage, "made", lambda path: False)
     monkeypatch.setattr(stage, "session",
-                        lambda path: order.append(("session", threading.current_thread().name)))
+                        lambda path, n=None: order.append(("session", threading.current_thread().name)))
     real_load = api.load_photo
 
     def load(*a, **k):
@@ -125,7 +131,7 @@ def test_a_session_that_fails_early_is_said_by_the_subject(photo, monkeypatch, c
     # the early thread keeps quiet: the subject's own call raises, as it did in turn
     calls = []
 
-    def fails(path):
+    def fails(path, n=None):
         calls.append(threading.current_thread().name)
         raise ImportError("no onnxruntime here")
     monkeypatch.setattr(stage, "made", lambda path: False)
@@ -140,7 +146,7 @@ def test_the_kernels_leave_the_model_its_cores_while_it_runs(photo, monkeypatch)
     from dotpuzzle.image import rows
     monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
     monkeypatch.setenv("DOTPUZZLE_THREADS", "4")
-    monkeypatch.setattr(stage, "kernel_share", lambda path: 3)
+    monkeypatch.setattr(stage, "split", lambda path: (1, 3))
     seen, traced = {}, threading.Event()
     real_find, real_trace = api.photo_subject, api.trace
 
@@ -173,6 +179,7 @@ def test_the_split_of_the_free_cores(monkeypatch, free, model_threads, kernels):
     monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
     monkeypatch.setenv("DOTPUZZLE_THREADS", "8")
     monkeypatch.setattr(stage, "free_cores", lambda: free)
-    assert stage.threads() == model_threads
-    monkeypatch.setitem(stage._THREADS, "m.onnx", model_threads)
-    assert stage.kernel_share("m.onnx") == kernels
+    monkeypatch.setattr(stage, "_SESSIONS", {})
+    assert stage.split("m.onnx") == (model_threads, kernels)
+    monkeypatch.setitem(stage._SESSIONS, "m.onnx", (None, 2))     # made already, on two
+    assert stage.split("m.onnx") == (2, max(1, int(free + 0.5) - 2))

@@ -49,11 +49,16 @@ def test_a_disc_on_texture_is_found_by_the_model():
 def test_the_session_is_made_once():
     path = shipped_model().path
     assert model.session(path) is model.session(path)
-    before = model._session.cache_info().misses
-    img = _background(1)
-    find_subject(img)
-    find_subject(img)
-    assert model._session.cache_info().misses == before
+    made = []
+    real = model._session
+    model._session = lambda *a: made.append(a) or real(*a)
+    try:
+        img = _background(1)
+        find_subject(img)
+        find_subject(img)
+    finally:
+        model._session = real
+    assert made == []
 
 
 def test_deterministic(chelsea):
@@ -267,7 +272,7 @@ def test_session_threads_leave_a_busy_machine_one(monkeypatch, free, want):
     # at least three are free
     monkeypatch.setenv("DOTPUZZLE_THREADS", "2")
     monkeypatch.setattr(model, "free_cores", lambda: free)
-    assert model.threads() == want
+    assert model.threads(beside=True) == want
 
 
 def test_the_session_is_made_once_when_two_threads_ask_at_once(monkeypatch):
@@ -277,11 +282,12 @@ def test_the_session_is_made_once_when_two_threads_ask_at_once(monkeypatch):
     import time
     made = []
 
-    def slow(path):
+    def slow(path, n):
         made.append(path)
         time.sleep(0.05)
         return object()
-    monkeypatch.setattr(model, "_session", model.functools.lru_cache(maxsize=4)(slow))
+    monkeypatch.setattr(model, "_session", slow)
+    monkeypatch.setattr(model, "_SESSIONS", {})
     got = []
     ts = [threading.Thread(target=lambda: got.append(model.session("x.onnx")))
           for _ in range(3)]

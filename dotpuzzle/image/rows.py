@@ -34,26 +34,43 @@ THREADS_ENV = ("DOTPUZZLE_THREADS", "NUMBA_NUM_THREADS")
 
 
 def thread_count() -> int:
-    """How many threads the kernels use: ``DOTPUZZLE_THREADS`` if set (or, failing it,
-    ``NUMBA_NUM_THREADS``), else one per core this process may run on; no more than
-    :func:`share` allows while the subject model runs beside them."""
-    n = None
+    """How many threads the kernels use: :func:`base_thread_count`, no more than
+    :func:`share` allows the calling thread while the subject model runs beside it."""
+    n = base_thread_count()
+    cap = getattr(_CAP, "cell", None)
+    return n if cap is None or cap[0] is None else max(1, min(n, cap[0]))
+
+
+def base_thread_count() -> int:
+    """``DOTPUZZLE_THREADS`` if set (or, failing it, ``NUMBA_NUM_THREADS``), else one per core
+    this process may run on: the kernels' threads with no :func:`share` in force."""
     for name in THREADS_ENV:
         value = os.environ.get(name, "").strip()
         if value.isdigit():
-            n = max(1, int(value))
-            break
-    n = usable_cores() if n is None else n
-    return n if _SHARE[0] is None else max(1, min(n, _SHARE[0]))
+            return max(1, int(value))
+    return usable_cores()
 
 
-_SHARE = [None]
+# each thread's cap: a thread's make beside the model does not limit another thread's kernels
+_CAP = threading.local()
 
 
-def share(n: int | None) -> None:
-    """At most ``n`` threads for the kernels from now on (None: no limit again): ``make``
-    leaves the subject model's threads their cores while it runs beside the trace."""
-    _SHARE[0] = n
+def share(n: int | None):
+    """At most ``n`` threads for the kernels the calling thread runs from now on (None: no
+    limit again): ``make`` leaves the subject model's threads their cores while it runs
+    beside the trace. Only the calling thread is limited (others' makes keep their own).
+
+    Returns
+    -------
+    lift : callable
+        Lifts this limit, from any thread (the subject's, once the model is done); a later
+        :func:`share` on the calling thread is not lifted by it.
+    """
+    cell = _CAP.cell = [n]
+
+    def lift():
+        cell[0] = None
+    return lift
 
 
 def usable_cores() -> int:

@@ -21,7 +21,9 @@ side by default; the mask is scaled back up):
 """
 from __future__ import annotations
 
+import contextlib
 import sys
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -113,24 +115,50 @@ def _subject(mask, mode, method, fallback=False, reason=""):
     return Subject(mask, bbox, float(mask.mean()), fallback, reason, mode, method)
 
 
-_told = []
+_told = []              # the notices said so far this process
+_KEPT = threading.local()
 
 
 def _method(method: str) -> str:
     """``method``, or ``"saliency"`` when it is ``"model"`` and onnxruntime cannot be imported
-    (said once a process, in one line on stderr)."""
+    (said once a process, in one line on stderr: :func:`say`)."""
     if method not in METHODS:
         raise UsageError(f"must be one of {', '.join(METHODS)}", param="subject_method",
                          value=method)
     if method == "model" and not learned.available():
-        if not _told:
-            _told.append(True)
-            print("dotpuzzle: the subject model cannot run here (its runtime is not installed), "
-                  "so the subject is found by the classical stage; reinstalling dotpuzzle "
-                  "brings the model back",
-                  file=sys.stderr, flush=True)
+        _tell("dotpuzzle: the subject model cannot run here (its runtime is not installed), "
+              "so the subject is found by the classical stage; reinstalling dotpuzzle "
+              "brings the model back")
         return "saliency"
     return method
+
+
+def _tell(notice: str) -> None:
+    kept = getattr(_KEPT, "notices", None)
+    if kept is None:
+        say([notice])
+    else:
+        kept.append(notice)
+
+
+def say(notices) -> None:
+    """Each of ``notices`` on stderr, in one line, unless said already this process."""
+    for notice in notices:
+        if notice not in _told:
+            _told.append(notice)
+            print(notice, file=sys.stderr, flush=True)
+
+
+@contextlib.contextmanager
+def notices_kept(notices: list):
+    """The stage's notices on stderr appended to ``notices`` instead, on the calling thread
+    while in the block: ``make`` finds the subject beside the trace, and says them (:func:`say`)
+    only once the trace has succeeded, as the two in turn would."""
+    _KEPT.notices = notices
+    try:
+        yield notices
+    finally:
+        _KEPT.notices = None
 
 
 def find_subject(image: np.ndarray, mode: str = "auto", *, rect=None, mask=None,

@@ -16,13 +16,13 @@ it stays onnxruntime's default.
 """
 from __future__ import annotations
 
-import functools
+import os
 import threading
 
 import numpy as np
 from PIL import Image
 
-from ..image.rows import free_cores, thread_count
+from ..image.rows import base_thread_count, free_cores
 from .zoo import SubjectModel, shipped_model
 
 #: onnxruntime's intra-op threads at most (see the module's docstring): two model runs took
@@ -30,33 +30,45 @@ from .zoo import SubjectModel, shipped_model
 MAX_THREADS = 2
 
 
-def threads() -> int:
-    """The intra-op threads a session runs on: the image kernels' (``DOTPUZZLE_THREADS``, which
-    batch workers set to one each, else the usable cores), at most :data:`MAX_THREADS`, and no
-    more than half the cores other processes leave free, rounded (at least one): ``make``
-    runs the model beside the trace, whose kernels take the other half
-    (:func:`kernel_share`). The free cores are :func:`~dotpuzzle.image.rows.free_cores`,
-    measured on Linux from /proc/stat over the window since the process imported the
-    kernels or began its ``make`` (this process's own CPU time left out), else from the
-    load average. Decided when a process makes its session (:func:`session`), so a server
-    keeps its first request's count. On 2 cores, loaded (a load of 5.8), the model and the
-    trace beside each other on one thread each took 0.88x the time of the two in turn
+def threads(beside: bool = False, free: float | None = None) -> int:
+    """The intra-op threads a session runs on: the image kernels' unlimited count
+    (:func:`~dotpuzzle.image.rows.base_thread_count`: ``DOTPUZZLE_THREADS``, which batch
+    workers set to one each, else the usable cores), at most :data:`MAX_THREADS`, and no
+    more than the cores other processes leave free (``free``, default
+    :func:`~dotpuzzle.image.rows.free_cores`), rounded, at least one. ``beside``: the model
+    runs beside the trace (``make``), whose kernels take the other half of the free cores
+    (:func:`split`), so the model gets half of them. The free cores are measured on Linux
+    from /proc/stat over the window since the process imported the kernels or began its
+    ``make`` (this process's own CPU time left out), else from the load average.
+
+    Decided when a process makes its session (:func:`session`) and kept: a server keeps its
+    first request's count, and a process whose first session was made beside a trace (the
+    halved count) keeps it for its later uses alone (``dotpuzzle subject``, the web's
+    subject-only job). On 2 cores, loaded (a load of 5.8), the model and the trace beside
+    each other on one thread each took 0.88x the time of the two in turn
     (docs/benchmarks.md, section 14).
 
     The network's many small operators each wait for all their threads: on a busy machine a
     second thread waits for a core at every one of them (a load of 3 on 2 cores: 2.9 s for
-    the two runs on two threads, 1.7 s on one; idle, two threads take 0.55x one's time). The
-    outputs do not depend on the count (see the module's docstring; checked for the shipped
+    two threads against 1.4 s for one). The count never changes the bytes (the module's
+    docstring; if it did for a
     model: a model given with ``--subject-model`` whose operators did depend on it would give
     other bytes on a busy machine)."""
-    n = max(1, min(MAX_THREADS, thread_count()))
-    return max(1, min(n, int(free_cores() / 2 + 0.5)))
+    n = max(1, min(MAX_THREADS, base_thread_count()))
+    free = free_cores() if free is None else free
+    return max(1, min(n, int(free / (2 if beside else 1) + 0.5)))
 
 
-def kernel_share(path: str) -> int:
-    """The kernels' threads while the session of ``path`` runs beside them (``make``): the
-    free cores its threads leave, at least one."""
-    return max(1, int(free_cores() + 0.5) - _THREADS.get(path, 1))
+def split(path: str) -> tuple[int, int]:
+    """How the free cores are shared while the session of ``path`` runs beside the trace
+    (``make``), from one :func:`~dotpuzzle.image.rows.free_cores` reading: the model's
+    threads (those of its session if made already, else :func:`threads` ``beside``, to be
+    handed to :func:`session`) and the kernels' (the free cores the model's leave, at least
+    one)."""
+    free = free_cores()
+    kept = _SESSIONS.get(path)      # a finished session's entry, or none: never half made
+    n_model = kept[1] if kept is not None else threads(beside=True, free=free)
+    return n_model, max(1, int(free + 0.5) - n_model)
 
 
 def available() -> bool:
@@ -68,10 +80,18 @@ def available() -> bool:
     return True
 
 
-def session(path: str):
-    """The onnxruntime ``InferenceSession`` of the model file ``path``, made once a process,
-    by whichever thread asks first (``make`` asks early, on a thread of its own, while the
-    photo loads: the others wait for it rather than make a second one).
+def session(path: str, n_threads: int | None = None):
+    """The onnxruntime ``InferenceSession`` of the model file ``path``, made once a process
+    (the :data:`KEEP` latest used are kept), by whichever thread asks first (``make`` asks
+    early, on a thread of its own, while the photo loads: the others wait for it rather
+    than make a second one).
+
+    Parameters
+    ----------
+    path : str
+    n_threads : int, optional
+        Its intra-op threads if it is made now (default :func:`threads`); a session made
+        already keeps its own.
 
     Raises
     ------
@@ -79,34 +99,47 @@ def session(path: str):
         When onnxruntime is not installed.
     """
     with _MAKING:
-        return _session(path)
+        kept = _SESSIONS.pop(path, None)
+        if kept is None:
+            n = threads() if n_threads is None else n_threads
+            kept = (_session(path, n), n)       # recorded only once made
+        _SESSIONS[path] = kept                  # the latest used last
+        while len(_SESSIONS) > KEEP:
+            del _SESSIONS[next(iter(_SESSIONS))]
+        return kept[0]
 
 
+#: The sessions kept a process, one per model file
+KEEP = 4
+_SESSIONS: dict = {}        # path: (session, its intra-op threads), the latest used last
 _MAKING = threading.Lock()
+
+
+def _new_lock():
+    # a child forked while another thread made a session would inherit the lock held
+    global _MAKING
+    _MAKING = threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_new_lock)
 
 
 def made(path: str) -> bool:
     """Whether the session of ``path`` is made already in this process."""
-    return path in _MADE
+    return path in _SESSIONS
 
 
-_MADE = set()
-_THREADS: dict = {}         # the intra-op threads of each session made
-
-
-@functools.lru_cache(maxsize=4)
-def _session(path: str):
+def _session(path: str, n_threads: int):
     import onnxruntime as ort
 
     options = ort.SessionOptions()
-    options.intra_op_num_threads = _THREADS[path] = threads()
+    options.intra_op_num_threads = n_threads
     options.inter_op_num_threads = 1
     options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
     options.add_session_config_entry("session.intra_op.allow_spinning", "0")
     options.log_severity_level = 3          # no warnings on stderr about unused initialisers
-    made = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
-    _MADE.add(path)
-    return made
+    return ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
 
 
 def _resize(plane: np.ndarray, size: tuple[int, int], method) -> np.ndarray:

@@ -17,6 +17,7 @@ from .. import api
 from ..errors import InputError
 from ..image.load import UNREADABLE, load_photo
 from ..puzzle.page import pdf_bytes, png_bytes
+from ..subject.find import notices_kept, say as say_notices
 from . import options as _options
 from .options import say  # noqa: F401 - the pool's workers report errors with it
 
@@ -129,9 +130,10 @@ def _digest(path) -> str:
 
 def _traced(path, name, work_size, kw, early=None):
     """The worker's drawing of the photo for these tracing options (traced on a miss) and
-    the subjects found on it so far. ``early`` (:func:`_early`): on a miss, the options'
-    subject is found on a thread of its own while this one traces, as api.make finds it,
-    and kept (the trace's errors first, as in turn)."""
+    the subjects found on it so far. ``early`` (``(opts, mask, found)`` of :func:`_early`):
+    on a miss, the options' subject is found on a thread of its own while this one traces,
+    as api.make finds it (the same split of the cores), and kept (the trace's errors
+    first, as in turn; the subject stage's notices only once the trace has succeeded)."""
     key = (_digest(path), name, work_size, repr(kw["params"]), kw["start"], kw["end"])
     forget()
     if key not in _DRAWINGS:
@@ -139,14 +141,18 @@ def _traced(path, name, work_size, kw, early=None):
         photo = load(path, name, work_size)
         t_load = time.perf_counter() - t0
         api.check_subject(photo, kw.get("subject", "auto"))   # refused before the trace
-        done = None if early is None else api.beside(_timed, early[1], photo)
+        start, end = _floats(kw["start"]), _floats(kw["end"])
+        _check_ends(photo, start, end)          # and these, before the model's run
+        early = None if early is None else _early(early[0], kw, *early[1:])
+        notices = []
+        done = None if early is None else api.beside(_timed, early[1], photo, notices,
+                                                     kernels=early[2])
         try:
-            drawing = api.trace(photo, kw["params"], _floats(kw["start"]), _floats(kw["end"]),
-                                work_size)
+            drawing = api.trace(photo, kw["params"], start, end, work_size)
         except InputError as e:
             done and done(wait_only=True)
             raise _named(e, path, name) from None
-        except Exception:
+        except BaseException:           # KeyboardInterrupt too: the thread is awaited
             done and done(wait_only=True)
             raise
         drawing.timings["load"] = t_load
@@ -154,13 +160,25 @@ def _traced(path, name, work_size, kw, early=None):
         while len(_DRAWINGS) > _KEEP:
             del _DRAWINGS[next(iter(_DRAWINGS))]
         if done is not None:
-            _DRAWINGS[key][1][early[0]], drawing.timings["subject"] = done()
+            try:
+                _DRAWINGS[key][1][early[0]], drawing.timings["subject"] = done()
+            finally:
+                say_notices(notices)
     return _DRAWINGS[key]
 
 
-def _timed(find, photo):
+def _check_ends(photo, start, end):
+    from ..options import _check_pair, _check_point
+    _check_pair(start, end)
+    if start is not None:
+        _check_point("start", start, photo)
+        _check_point("end", end, photo)
+
+
+def _timed(find, photo, notices):
     t0 = time.perf_counter()
-    found = find(photo)
+    with notices_kept(notices):
+        found = find(photo)
     return found, time.perf_counter() - t0
 
 
@@ -172,13 +190,16 @@ def _subject_key(opts, kw, mask):
 
 
 def _early(opts, kw, mask, found):
-    """What :func:`_traced` finds beside a trace: (the subject's key, how to find it from the
-    photo), unless the subject is given (``found``)."""
+    """What :func:`_traced` finds beside a trace, on a miss: (the subject's key, how to find
+    it from the photo, the kernels' threads while the model runs, as api.make's), unless
+    the subject is given (``found``)."""
     if found is not None:
         return None
     subject, model = kw.get("subject", "auto"), kw.get("subject_model")
+    method = kw["params"].subject_method
+    kernels = api._kernel_share(api.model_for(model, subject), subject, method)
     return _subject_key(opts, kw, mask), functools.partial(
-        _photo_subject, subject=subject, model=model, method=kw["params"].subject_method)
+        _photo_subject, subject=subject, model=model, method=method), kernels
 
 
 def _floats(xy):
@@ -198,7 +219,7 @@ def _preview_make(path, name, opts, work_size, mask=None, found=None):
         drawing, pz = _make(path, name, opts, work_size, mask)
         return drawing, pz, None
     tpl = api.check_make_options(work_size=work_size, **kw)      # before any work, as make
-    drawing, subjects, _ = _traced(path, name, work_size, kw, _early(opts, kw, mask, found))
+    drawing, subjects, _ = _traced(path, name, work_size, kw, (opts, mask, found))
     # what api.make does after trace (the tests hold the two paths to the same bytes)
     import dataclasses
     found = _found(drawing, subjects, opts, kw, mask, found)
@@ -402,7 +423,7 @@ def _set_from_drawing(path, name, opts, work_size, kw, job, title, cover, found)
     from ..puzzle.book import book_bytes
     from ..puzzle.layout import puzzle_from_dict, puzzle_to_dict
     tpl = api.check_make_options(work_size=work_size, **kw)
-    drawing, subjects, _ = _traced(path, name, work_size, kw, _early(opts, kw, None, found))
+    drawing, subjects, _ = _traced(path, name, work_size, kw, (opts, None, found))
     subject = _found(drawing, subjects, opts, kw, None, found)
     plans, span = _plans(job, drawing, tpl)
     puzzles = []
