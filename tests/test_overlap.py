@@ -183,3 +183,174 @@ def test_the_split_of_the_free_cores(monkeypatch, free, model_threads, kernels):
     assert stage.split("m.onnx") == (model_threads, kernels)
     monkeypatch.setitem(stage._SESSIONS, "m.onnx", (None, 2))     # made already, on two
     assert stage.split("m.onnx") == (2, max(1, int(free + 0.5) - 2))
+
+
+# the review's findings (issue 24): each of these failed before its fix
+
+def _slow_session(monkeypatch, seconds=0.3):
+    import time
+    calls = []
+
+    def slow(path, n=None):
+        calls.append((threading.current_thread().name, n))
+        time.sleep(seconds)
+    monkeypatch.setattr(stage, "made", lambda path: False)
+    monkeypatch.setattr(stage, "session", slow)
+    return calls
+
+
+def test_a_failed_make_leaves_no_session_thread(monkeypatch, tmp_path):
+    _slow_session(monkeypatch)
+    with pytest.raises(InputError):
+        api.make(tmp_path / "missing.png")
+    assert not _threads_left()
+
+
+def test_a_forked_child_gets_the_session_lock_free():
+    import os
+    with stage._MAKING:                 # another thread makes a session as the fork comes
+        pid = os.fork()
+        if pid == 0:
+            os._exit(0 if stage._MAKING.acquire(timeout=2) else 1)
+    _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0
+
+
+def test_endpoints_off_the_photo_are_refused_before_the_subject_runs(photo, monkeypatch):
+    found = []
+    monkeypatch.setattr(api, "photo_subject", lambda *a, **k: found.append(1))
+    with pytest.raises(UsageError) as got:
+        api.make(photo, work_size=320, start=(1e6, 0), end=(0, 0))
+    assert got.value.param == "start" and found == [] and not _threads_left()
+
+
+def test_without_onnxruntime_the_trace_error_alone(photo, monkeypatch, capsys):
+    import sys
+    from dotpuzzle.subject import find
+    monkeypatch.setitem(sys.modules, "onnxruntime", None)
+    monkeypatch.setattr(find, "_told", [])
+    with pytest.raises(InputError, match="no contours found"):
+        api.make(_blank(), subject="auto")
+    assert capsys.readouterr().err == ""            # the subject's notice not said yet
+    api.make(photo, work_size=320, dots=40)
+    api.make(photo, work_size=320, dots=40)
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "subject model cannot run here" in err
+
+
+def test_the_split_is_decided_once_before_either_thread(photo, monkeypatch):
+    monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
+    monkeypatch.setenv("DOTPUZZLE_THREADS", "8")
+    monkeypatch.setattr(stage, "free_cores", lambda: 4.0)
+    monkeypatch.setattr(stage, "_SESSIONS", {})
+    made, seen = [], []
+    real_session, real_trace = stage._session, api.trace
+    monkeypatch.setattr(stage, "_session", lambda path, n: made.append(n) or real_session(
+        path, n))
+    from dotpuzzle.image import rows
+    monkeypatch.setattr(api, "trace", lambda *a, **k: seen.append(rows.thread_count()) or
+                        real_trace(*a, **k))
+    api.make(photo, work_size=320, dots=40)
+    api.make(photo, work_size=320, dots=40)
+    assert made == [2] and seen == [2, 2]           # the model two, the kernels the rest
+
+
+def test_the_model_threads_ignore_the_kernels_cap(monkeypatch):
+    from dotpuzzle.image import rows
+    monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
+    monkeypatch.setenv("DOTPUZZLE_THREADS", "8")
+    lift = rows.share(1)
+    try:
+        assert stage.threads(free=8.0) == 2 and rows.thread_count() == 1
+    finally:
+        lift()
+
+
+def test_the_kernels_cap_is_the_setting_threads_own(monkeypatch):
+    from dotpuzzle.image import rows
+    monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
+    monkeypatch.setenv("DOTPUZZLE_THREADS", "4")
+    seen, capped, checked = [], threading.Event(), threading.Event()
+
+    def other():
+        lift = rows.share(1)
+        seen.append(rows.thread_count())
+        capped.set()
+        checked.wait(10)
+        lift()
+    t = threading.Thread(target=other)
+    t.start()
+    capped.wait(10)
+    seen.append(rows.thread_count())            # this thread: not limited by the other's
+    lift = rows.share(2)
+    checked.set()
+    t.join()
+    seen.append(rows.thread_count())            # the other's lift does not lift this one
+    lift()
+    assert seen == [1, 4, 2] and rows.thread_count() == 4
+
+
+def test_concurrent_makes_give_the_same_bytes(photo):
+    alone = [pdf_bytes(api.make(photo, work_size=320, dots=40, subject=s)[1])
+             for s in ("auto", "all")]
+    out = [None, None]
+
+    def run(i, s):
+        out[i] = pdf_bytes(api.make(photo, work_size=320, dots=40, subject=s)[1])
+    ts = [threading.Thread(target=run, args=(i, s)) for i, s in enumerate(("auto", "all"))]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join()
+    assert out == alone
+
+
+def test_an_interrupt_waits_for_the_subject_thread(photo, monkeypatch):
+    import time
+
+    def find(*a, **k):
+        time.sleep(0.3)
+    monkeypatch.setattr(api, "photo_subject", find)
+    monkeypatch.setattr(api, "trace", lambda *a, **k: (_ for _ in ()).throw(
+        KeyboardInterrupt()))
+    with pytest.raises(KeyboardInterrupt):
+        api.make(photo, work_size=320, dots=40)
+    assert not _threads_left()
+
+
+@pytest.mark.parametrize("how", [dict(params=api.Params(subject_method="saliency")),
+                                 dict(subject="all")])
+def test_no_session_where_no_model_runs(photo, monkeypatch, how):
+    calls = _slow_session(monkeypatch, 0)
+    api.make(photo, work_size=320, dots=40, **how)
+    assert calls == []
+
+
+def test_a_stub_onnxruntime_without_a_spec_is_unavailable(monkeypatch):
+    import sys
+    import types
+    monkeypatch.setitem(sys.modules, "onnxruntime", types.ModuleType("onnxruntime"))
+    from dotpuzzle.subject.zoo import shipped_model
+    kernels, wait = api._session_early(shipped_model(), "auto", "model")
+    wait()
+    assert kernels >= 1 and not _threads_left()
+
+
+def test_the_model_alone_gets_all_free_cores(monkeypatch):
+    monkeypatch.setenv("DOTPUZZLE_THREADS", "2")
+    assert stage.threads(free=2.0) == 2 and stage.threads(beside=True, free=2.0) == 1
+
+
+def test_sessions_evicted_or_failed_are_not_made(monkeypatch):
+    monkeypatch.setattr(stage, "_SESSIONS", {})
+    monkeypatch.setattr(stage, "_session", lambda path, n: object())
+    for i in range(stage.KEEP + 1):
+        stage.session(f"{i}.onnx", 1)
+    assert not stage.made("0.onnx") and stage.made(f"{stage.KEEP}.onnx")
+
+    def fails(path, n):
+        raise ImportError("no onnxruntime")
+    monkeypatch.setattr(stage, "_session", fails)
+    with pytest.raises(ImportError):
+        stage.session("x.onnx", 1)
+    assert not stage.made("x.onnx") and "x.onnx" not in stage._SESSIONS
