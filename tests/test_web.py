@@ -285,6 +285,22 @@ def test_previews_of_one_photo_trace_it_once(photos, monkeypatch):
     assert work._DRAWINGS == {}
 
 
+def test_a_kept_drawing_does_not_look_for_the_subject_beside(photos, monkeypatch):
+    """The subject is found beside the trace only when the photo is traced (a miss): a kept
+    drawing asks for nothing of it again (not a mask's digest, not the cores' split)."""
+    from dotpuzzle.web import options, work
+    if not work.cache_applies():
+        pytest.skip("no kept drawings")
+    early = []
+    real = work._early
+    monkeypatch.setattr(work, "_early", lambda *a: early.append(1) or real(*a))
+    monkeypatch.setattr(work, "_DRAWINGS", {})
+    path = str(photos / "chelsea.jpg")
+    work.preview(path, "chelsea.jpg", options.parse({"difficulty": "easy"}), WORK)
+    work.preview(path, "chelsea.jpg", options.parse({"difficulty": "hard"}), WORK)
+    assert early == [1]
+
+
 def _jobs(client, monkeypatch):
     """The names of the jobs the server sends its workers from now on."""
     pool, sent = client.app.state.pool, []
