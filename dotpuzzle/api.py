@@ -582,7 +582,9 @@ def _kernel_share(model, subject, method):
     if not _runs_model(model, subject, method):
         return None
     from .subject import model as stage
-    return stage.split(str(model.path))[1]
+    n_model, kernels = stage.split(str(model.path))
+    stage.plan(str(model.path), n_model)        # whichever thread makes the session
+    return kernels
 
 
 def beside(fn, *args, kernels=None):
@@ -652,27 +654,27 @@ def _session_early(model, subject, method):
         it before it returns, so that no thread holds the session's lock at a later fork.
     """
     rows.mark()
-    if not _runs_model(model, subject, method):
+    kernels = _kernel_share(model, subject, method)
+    if kernels is None:
         return None, _no_wait
     from .subject import model as stage
     path = str(model.path)
-    n_model, kernels = stage.split(path)
     try:
         present = find_spec("onnxruntime") is not None
     except (ValueError, ImportError):       # a stub module without a spec: not usable
         present = False
     if not present or stage.made(path):
         return kernels, _no_wait
-    return kernels, beside(_session, stage, path, n_model)
+    return kernels, beside(_session, stage, path)
 
 
 def _no_wait(wait_only=False):
     return None
 
 
-def _session(stage, path, n_threads):
+def _session(stage, path):
     try:
         if stage.available():
-            stage.session(path, n_threads)
+            stage.session(path)         # on the threads planned
     except Exception:       # noqa: BLE001 - the subject's thread asks again, and says it
         pass

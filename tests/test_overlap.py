@@ -354,3 +354,20 @@ def test_sessions_evicted_or_failed_are_not_made(monkeypatch):
     with pytest.raises(ImportError):
         stage.session("x.onnx", 1)
     assert not stage.made("x.onnx") and "x.onnx" not in stage._SESSIONS
+
+
+def test_the_split_holds_whichever_thread_makes_the_session(monkeypatch):
+    # the subject's thread may ask for the session before the early one: the same count
+    from dotpuzzle.subject.zoo import shipped_model
+    monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
+    monkeypatch.setenv("DOTPUZZLE_THREADS", "8")
+    monkeypatch.setattr(stage, "free_cores", lambda: 4.0)
+    monkeypatch.setattr(stage, "_SESSIONS", {})
+    monkeypatch.setattr(stage, "_PLANNED", {})
+    made = []
+    monkeypatch.setattr(stage, "_session", lambda path, n: made.append(n) or object())
+    assert api._kernel_share(shipped_model(), "auto", "model") == 2
+    t = threading.Thread(target=stage.session, args=(str(shipped_model().path),))
+    t.start()
+    t.join()
+    assert made == [2] and stage._PLANNED == {}

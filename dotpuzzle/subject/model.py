@@ -71,6 +71,16 @@ def split(path: str) -> tuple[int, int]:
     return n_model, max(1, int(free + 0.5) - n_model)
 
 
+def plan(path: str, n_threads: int) -> None:
+    """The session of ``path``, if made next (:func:`session` without a count, by whichever
+    thread asks first), on ``n_threads``: ``make`` decides the split (:func:`split`) before
+    it starts the session's and the subject's threads."""
+    _PLANNED[path] = n_threads
+
+
+_PLANNED: dict = {}
+
+
 def available() -> bool:
     """True when onnxruntime can be imported (else the classical stage runs instead)."""
     try:
@@ -101,7 +111,8 @@ def session(path: str, n_threads: int | None = None):
     with _MAKING:
         kept = _SESSIONS.pop(path, None)
         if kept is None:
-            n = threads() if n_threads is None else n_threads
+            planned = _PLANNED.pop(path, None)
+            n = n_threads or planned or threads()
             kept = (_session(path, n), n)       # recorded only once made
         _SESSIONS[path] = kept                  # the latest used last
         while len(_SESSIONS) > KEEP:
