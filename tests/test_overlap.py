@@ -231,6 +231,8 @@ def test_without_onnxruntime_the_trace_error_alone(photo, monkeypatch, capsys):
     monkeypatch.setattr(find, "_told", [])
     with pytest.raises(InputError, match="no contours found"):
         api.make(_blank(), subject="auto")
+    with pytest.raises(InputError, match="no contours found"):
+        api.draw(_blank(), subject="auto")
     assert capsys.readouterr().err == ""            # the subject's notice not said yet
     api.make(photo, work_size=320, dots=40)
     api.make(photo, work_size=320, dots=40)
