@@ -40,9 +40,9 @@ from .timing import Timings
 
 __all__ = ["Drawing", "JUMPS", "LINE_PER_DOT", "ORIENTATIONS", "PAGES", "beside",
            "check_level", "check_make_options", "check_subject", "default_title", "draw",
-           "edges", "edges_json", "make", "make_puzzle", "model_for", "params_from",
-           "photo_subject", "puzzle_edges", "result_json", "save_json", "subject_drawing",
-           "subject_json", "subject_spec", "trace", "traced_with_subject",
+           "edges", "edges_json", "kernel_share", "make", "make_puzzle", "model_for",
+           "params_from", "photo_subject", "puzzle_edges", "result_json", "save_json",
+           "subject_drawing", "subject_json", "subject_spec", "trace", "traced_with_subject",
            "warm_subject_model"]
 
 
@@ -538,7 +538,7 @@ def traced_with_subject(photo: Photo, params: Params, subject, model=None, start
         _check_point("start", start, photo)
         _check_point("end", end, photo)
     if kernels is None:
-        kernels = _kernel_share(model, subject, params.subject_method)
+        kernels = kernel_share(model, subject, params.subject_method)
     notices = []
     subject_done = beside(_found_subject, photo, subject, model, params.subject_method,
                           notices, kernels=kernels)
@@ -575,10 +575,22 @@ def _runs_model(model, subject, method) -> bool:
             and subject_spec(subject)[0] in ("auto", "rect"))
 
 
-def _kernel_share(model, subject, method):
+def kernel_share(model, subject, method):
     """The kernels' threads while the model runs beside them (the free cores its session's
-    threads leave: :func:`~dotpuzzle.subject.model.split`); None (no limit) where the
-    subject needs no model run."""
+    threads leave: :func:`~dotpuzzle.subject.model.split`), the model's planned for its
+    session; None (no limit) where the subject needs no model run. What ``make`` and the
+    web page's work decide once, before the trace and the subject's thread start.
+
+    Parameters
+    ----------
+    model : SubjectModel or None
+    subject : str, (x0, y0, x1, y1) or ndarray
+    method : {'model', 'saliency'}
+
+    Returns
+    -------
+    int or None
+    """
     if not _runs_model(model, subject, method):
         return None
     from .subject import model as stage
@@ -654,7 +666,7 @@ def _session_early(model, subject, method):
         it before it returns, so that no thread holds the session's lock at a later fork.
     """
     rows.mark()
-    kernels = _kernel_share(model, subject, method)
+    kernels = kernel_share(model, subject, method)
     if kernels is None:
         return None, _no_wait
     from .subject import model as stage

@@ -368,7 +368,7 @@ def test_the_split_holds_whichever_thread_makes_the_session(monkeypatch):
     monkeypatch.setattr(stage, "_PLANNED", {})
     made = []
     monkeypatch.setattr(stage, "_session", lambda path, n: made.append(n) or object())
-    assert api._kernel_share(shipped_model(), "auto", "model") == 2
+    assert api.kernel_share(shipped_model(), "auto", "model") == 2
     t = threading.Thread(target=stage.session, args=(str(shipped_model().path),))
     t.start()
     t.join()

@@ -50,10 +50,9 @@ def threads(beside: bool = False, free: float | None = None) -> int:
 
     The network's many small operators each wait for all their threads: on a busy machine a
     second thread waits for a core at every one of them (a load of 3 on 2 cores: 2.9 s for
-    two threads against 1.4 s for one). The count never changes the bytes (the module's
-    docstring; if it did for a
-    model: a model given with ``--subject-model`` whose operators did depend on it would give
-    other bytes on a busy machine)."""
+    two threads against 1.4 s for one). The count does not change the shipped model's bytes
+    (the module's docstring); a model given with ``--subject-model`` whose operators did
+    depend on it would give other bytes on a busy machine."""
     n = max(1, min(MAX_THREADS, base_thread_count()))
     free = free_cores() if free is None else free
     return max(1, min(n, int(free / (2 if beside else 1) + 0.5)))

@@ -197,7 +197,7 @@ def _early(opts, kw, mask, found):
         return None
     subject, model = kw.get("subject", "auto"), kw.get("subject_model")
     method = kw["params"].subject_method
-    kernels = api._kernel_share(api.model_for(model, subject), subject, method)
+    kernels = api.kernel_share(api.model_for(model, subject), subject, method)
     return _subject_key(opts, kw, mask), functools.partial(
         _photo_subject, subject=subject, model=model, method=method), kernels
 
