@@ -28,6 +28,11 @@
   2026-12-24): the stage with and without its supports dropped, the rule without its frame
   condition, and the core's zoomed pass (the square round the opening's largest piece)
   instead of the stage's square pass (one more model run a photo).
+- ``--one-pass``: instead, on every photo (the 40 with ground truth scored, all counted for
+  fallbacks), the stage's two passes against rules that skip the zoomed pass: when the
+  zoomed square's side is at least X of the photo's long side, or when the first pass is
+  sure by :func:`judge_saliency`'s own figures (held, unsure), or both (docs/subject.md, "One
+  pass where the second adds nothing"): mean IoU, count >= 0.5, boundary F, fallbacks, skips.
 - ``--candidates``: instead, the study of docs/subject.md's third round on the photos with
   ground truth: several candidate masks per photo (today's cut; GrabCut seeded at 0.7 and 1.4
   x Otsu; GrabCut in the middle 90% and 70% rectangles, with and without the saliency prior;
@@ -61,7 +66,7 @@ from dotpuzzle.subject.find import (BOX_MARGIN, THRESHOLD, ZOOM_MARGIN, _box_aro
 from dotpuzzle.subject.supports import drop_supports
 from dotpuzzle.subject.zoo import resolve_model, shipped_model
 from dotpuzzle.subject.guided import guided_filter
-from dotpuzzle.subject.mask import clean_mask, judge, resize_mask
+from dotpuzzle.subject.mask import clean_mask, judge, judge_saliency, resize_mask
 from dotpuzzle.subject.model import model_saliency
 from dotpuzzle.subject.superpixels import superpixels
 
@@ -136,6 +141,8 @@ def main(argv=None):
                     help="the supports study (IoU and boundary F per candidate)")
     ap.add_argument("--refinements", action="store_true",
                     help="the model's refinements study (IoU and boundary F per candidate)")
+    ap.add_argument("--one-pass", action="store_true",
+                    help="the one-pass study: rules that skip the zoomed pass")
     args = ap.parse_args(argv)
     opts = _options(args.set)
     if args.model:
@@ -147,6 +154,8 @@ def main(argv=None):
         return refinement_study(photos, args.truth)
     if args.supports:
         return refinement_study(photos, args.truth, supports_candidates)
+    if args.one_pass:
+        return one_pass_study(photos, args.truth)
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
     ious, fallbacks, thumbs, times = {}, [], [], []
@@ -491,6 +500,98 @@ def refinement_study(photos, truth_dir, candidates=None):
             v = np.array([per[i] for i in part])
             cells.append(f"{v[:, 0].mean():.3f}, {(v[:, 0] >= 0.5).sum()}, BF {v[:, 1].mean():.3f}")
         print(f"{name:48s} {' | '.join(cells)}")
+
+
+# --- the one-pass study (docs/subject.md, "One pass where the second adds nothing") ---------
+
+def _confidence(sal, mask):
+    """:func:`judge_saliency`'s held share and unsure ratio of a pass."""
+    held = float(sal[mask].sum() / max(float(sal.sum()), 1e-9))
+    sure = max(float((sal >= THRESHOLD).mean()), 1e-9)
+    return held, float(((sal > 0.2) & (sal < 0.8)).mean()) / sure
+
+
+def _square_side(box, h, w):
+    """The zoomed square's side over the photo's long side (as ``_square_saliency`` grows)."""
+    x0, y0, x1, y1 = box
+    side = max((x1 - x0) * (1 + 2 * ZOOM_MARGIN), (y1 - y0) * (1 + 2 * ZOOM_MARGIN))
+    return side / max(h, w)
+
+
+def _both_ways(image, model):
+    """One photo's stage outcome with both passes and with the first only: each (mask,
+    verdict), and the first pass's figures (square side, peak, held, unsure)."""
+    sal, peak = model_saliency(image, model, peak=True)
+    first = clean_mask(sal >= THRESHOLD)
+    one = (first, judge_saliency(sal, first, peak, THRESHOLD))
+    if not first.any():
+        return one, one, {"side": 0.0, "peak": peak, "held": 0.0, "unsure": 9.0}
+    ys, xs = np.nonzero(first)
+    box = (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1)
+    zoomed = _square_saliency(image, box, ZOOM_MARGIN, model)
+    both = (sal + zoomed) / 2
+    found = clean_mask(both >= THRESHOLD)
+    two = (drop_supports(found, first, zoomed), judge_saliency(both, found, peak, THRESHOLD))
+    held, unsure = _confidence(sal, first)
+    return two, one, {"side": _square_side(box, *sal.shape), "peak": peak, "held": held,
+                      "unsure": unsure}
+
+
+def _one_pass_rules():
+    """The rules tried, by name: a test of the first pass's figures that skips the second."""
+    rules = {"never (the stage now)": lambda f: False, "always": lambda f: True}
+    for x in (0.8, 0.85, 0.9, 0.95, 1.0, 1.05, 1.1):
+        rules[f"square side >= {x:g}"] = lambda f, x=x: f["side"] >= x
+    for held in (0.9, 0.95, 0.97):
+        for unsure in (0.1, 0.2, 0.3):
+            rules[f"held >= {held:g}, unsure <= {unsure:g}"] = (
+                lambda f, h=held, u=unsure: f["held"] >= h and f["unsure"] <= u)
+    for x in (0.8, 0.9, 1.0):
+        for held, unsure in ((0.9, 0.3), (0.95, 0.2)):
+            rules[f"side >= {x:g} and held >= {held:g}, unsure <= {unsure:g}"] = (
+                lambda f, x=x, h=held, u=unsure: f["side"] >= x and f["held"] >= h
+                and f["unsure"] <= u)
+    return rules
+
+
+def one_pass_study(photos, truth_dir):
+    """Print, for each rule that skips the zoomed pass, the 40's mean IoU, count >= 0.5 and
+    boundary F (a fallback scored as the whole frame, as ``subject_iou.py`` scores it), the
+    photos that drop below 0.5, the fallbacks and skips of all ``photos``."""
+    model = shipped_model()
+    per, figures = {}, {}
+    for path in photos:
+        image = load_photo(path).image
+        two, one, figures[path.stem] = _both_ways(image, model)
+        truth = truth_dir / f"{path.stem}.png" if truth_dir else None
+        gt = (np.asarray(Image.open(truth).convert("L")) >= 128
+              if truth is not None and truth.exists() else None)
+        per[path.stem] = [_scored(m, v, gt) for m, v in (two, one)]
+        f = figures[path.stem]
+        print(f"{path.stem}  side {f['side']:.2f}  peak {f['peak']:.2f}  held {f['held']:.3f}  "
+              f"unsure {f['unsure']:.3f}  two {per[path.stem][0]}  one {per[path.stem][1]}",
+              flush=True)
+    base = {s: per[s][0] for s in per}
+    for name, rule in _one_pass_rules().items():
+        chosen = {s: per[s][1 if rule(figures[s]) else 0] for s in per}
+        scored = np.array([c[1:] for c in chosen.values() if c[1] is not None])
+        below = [s for s in chosen if chosen[s][1] is not None and chosen[s][1] < 0.5
+                 <= base[s][1]]
+        line = f"{name:44s} skips {sum(rule(figures[s]) for s in per):3d}; "
+        if len(scored):
+            line += (f"IoU {scored[:, 0].mean():.4f}, {(scored[:, 0] >= 0.5).sum()}, "
+                     f"BF {scored[:, 1].mean():.4f}; ")
+        print(line + f"fallbacks {sum(not c[0] for c in chosen.values())}"
+              + (f"; below 0.5 now: {', '.join(below)}" if below else ""))
+
+
+def _scored(mask, verdict, gt):
+    """(clear, IoU, boundary F) of an outcome; a fallback is the whole frame."""
+    clear = bool(verdict.clear and mask.any())
+    if gt is None:
+        return clear, None, None
+    m = _at(mask.astype(np.uint8) * 255, gt.shape[::-1]) >= 128 if clear else np.ones_like(gt)
+    return clear, round(_iou(m, gt), 4), round(boundary_f(m, gt), 4)
 
 
 if __name__ == "__main__":

@@ -209,14 +209,8 @@ def test_guided_filter_moves_an_edge_onto_the_guide():
     assert np.allclose(flat, 0.3, atol=1e-4)
 
 
-def test_the_zoomed_passes_see_square_crops(monkeypatch):
-    """auto's second pass and rect's second crop are squares round the box (the model's
-    square input does not squash a long subject), edge pixels repeated where the square
-    leaves the photo; rect's first crop is the box + RECT_MARGIN, in its own shape."""
-    img = _background(3)
-    bar = np.zeros((H, W), bool)
-    bar[130:170, 20:380] = True                     # a long subject, near the left side
-    img[bar] = (0.95, 0.85, 0.3)
+def _model_runs(monkeypatch):
+    """The shapes of the images the model is run on from now, in order."""
     seen = []
     real = model.model_saliency
 
@@ -224,6 +218,24 @@ def test_the_zoomed_passes_see_square_crops(monkeypatch):
         seen.append(image.shape[:2])
         return real(image, *a, **k)
     monkeypatch.setattr(model, "model_saliency", spy)
+    return seen
+
+
+def _long_bar():
+    img = _background(3)
+    bar = np.zeros((H, W), bool)
+    bar[130:170, 20:380] = True                     # a long subject, near the left side
+    img[bar] = (0.95, 0.85, 0.3)
+    return img, bar
+
+
+def test_the_zoomed_passes_see_square_crops(monkeypatch):
+    """auto's second pass and rect's second crop are squares round the box (the model's
+    square input does not squash a long subject), edge pixels repeated where the square
+    leaves the photo; rect's first crop is the box + RECT_MARGIN, in its own shape."""
+    img, bar = _long_bar()
+    seen = _model_runs(monkeypatch)
+    monkeypatch.setattr(find, "SURE_UNSURE", -1.0)  # the bar is sure at once: zoom anyway
     s = find_subject(img)
     assert not s.fallback and _iou(s.mask, bar) > 0.8
     assert seen[0] == (H, W) and len(seen) == 2
@@ -235,6 +247,37 @@ def test_the_zoomed_passes_see_square_crops(monkeypatch):
     assert s.mask.any() and not s.fallback
     assert seen[0] == (100 + 2 * 20, W)             # the box + 20% each side, cut by the photo
     assert seen[1] == (n, n)                         # its long side + 5% each side (418 px)
+
+
+def test_unsure_is_half_sure_over_sure_area():
+    sal = np.zeros((10, 20), np.float32)
+    sal[:5] = 1.0                                    # 100 sure pixels
+    sal[5, :10] = 0.5                                # 10 at the threshold: sure, half-sure
+    sal[6, :8] = 0.3                                 # 8 half-sure
+    sal[7, :8] = 0.85                                # 8 sure, not half-sure
+    sal[8, :8] = 0.15                                # neither
+    assert find._unsure(sal) == pytest.approx(18 / 118)
+    assert find._unsure(np.zeros((4, 4), np.float32)) == 0.0
+
+
+def test_one_pass_where_the_first_is_sure(monkeypatch, chelsea):
+    """A first pass the model is sure of (the bar: half-sure area 0.06 of its sure area) is
+    the mask, the model run once; chelsea's (0.14) is zoomed on, run twice, its mask the
+    same as with the zoomed pass always run."""
+    img, bar = _long_bar()
+    seen = _model_runs(monkeypatch)
+    s = find_subject(img)
+    assert seen == [(H, W)] and not s.fallback and _iou(s.mask, bar) > 0.8
+    sal, peak = model.model_saliency(img, shipped_model(), peak=True)
+    assert find._unsure(sal) < find.SURE_UNSURE
+    first = find.clean_mask(sal >= find.THRESHOLD)
+    assert np.array_equal(s.mask, first)
+    assert (s.fallback, s.reason) == (False, judge_saliency(sal, first, peak).reason)
+    seen.clear()
+    s = find_subject(chelsea)
+    assert len(seen) == 2 and not s.fallback
+    monkeypatch.setattr(find, "SURE_UNSURE", -1.0)
+    assert np.array_equal(find_subject(chelsea).mask, s.mask)
 
 
 def test_thread_counts_give_the_same_bytes(chelsea):

@@ -68,6 +68,7 @@ def test_the_stage_drops_the_branch(monkeypatch):
         sal = sal.astype(np.float32)
         return (sal, 0.99) if peak else sal
     monkeypatch.setattr(model, "model_saliency", fake)
+    monkeypatch.setattr(find, "SURE_UNSURE", -1.0)      # a 0/1 saliency is sure: zoom anyway
     judged = []
     real_judge = find.judge_saliency
     monkeypatch.setattr(find, "judge_saliency",

@@ -1,8 +1,9 @@
 """The subject of a photo as a mask: found automatically, inside a rectangle, given, or all.
 
 :func:`find_subject` is the stage's entry point. In ``auto`` mode with ``method="model"`` (the
-default) a salient-object model (:mod:`.model`) gives the saliency of the whole photo, then of
-the square round the first mask's box, zoomed; their mean thresholded at 0.5 and cleaned,
+default) a salient-object model (:mod:`.model`) gives the saliency of the whole photo, then,
+unless it is sure already, of the square round the first mask's box, zoomed; their mean
+thresholded at 0.5 and cleaned,
 less its supports (:mod:`.supports`), is the mask, and the model's own confidence the verdict
 (:func:`.mask.judge_saliency`). In ``rect`` mode the model
 runs on the rectangle (cropped with a margin) and on the square round it, averaged. Without onnxruntime, or with
@@ -47,6 +48,13 @@ THRESHOLD = 0.5
 #: input does not squash the subject; on the 40 val masks with the official u2netp: mean IoU
 #: 0.802 -> 0.835, boundary F 0.772 -> 0.809, docs/subject.md)
 ZOOM_MARGIN = 0.15
+#: ... skipped when the first pass is already sure: its half-sure area (saliency between 0.2
+#: and 0.8) at most this share of its sure area (>= ``THRESHOLD``), the ``unsure`` figure of
+#: :func:`.judge_saliency`. On the 40 val masks the masks of 0.05-0.13 score the same as two
+#: passes (mean IoU +0.0001, boundary F -0.0006 at 0.1; the first to lose, 101087, is at
+#: 0.142) and the 100 val photos' fallbacks are the same 10; 15 of the 100 skip at 0.1
+#: (docs/subject.md, "One pass where the second adds nothing")
+SURE_UNSURE = 0.1
 #: ``rect`` mode's two crops, averaged: the rectangle grown by ``RECT_MARGIN`` of its size on
 #: each side, and the square round it grown by ``RECT_SQUARE_MARGIN`` (true boxes + 5% of the
 #: 40 val masks: mean IoU 0.838 with one crop grown by 10% -> 0.849, docs/subject.md)
@@ -238,7 +246,10 @@ def find_subject(image: np.ndarray, mode: str = "auto", *, rect=None, mask=None,
 def model_mask(image: np.ndarray, model: SubjectModel, rect=None) -> tuple[np.ndarray, Verdict]:
     """The model's subject mask, at the image's size, and whether it is a clear subject.
 
-    ``auto`` (``rect`` None): the saliency of the whole image, then of the square round the
+    ``auto`` (``rect`` None): the saliency of the whole image, thresholded at ``THRESHOLD``
+    and cleaned (:func:`.clean_mask`), is the mask when the model is sure of it (its
+    half-sure area at most ``SURE_UNSURE`` of its sure area; judged by :func:`.judge_saliency`);
+    otherwise the saliency of the square round that
     first mask's box grown by ``ZOOM_MARGIN`` (the model sees the subject at its full input
     size and in its own proportions, so its outline is finer), the two averaged (the zoomed
     pass counting 0 outside its square), thresholded at ``THRESHOLD`` and cleaned
@@ -261,7 +272,8 @@ def model_mask(image: np.ndarray, model: SubjectModel, rect=None) -> tuple[np.nd
         return found, judge(found)
     sal, peak = learned.model_saliency(image, model, peak=True)
     first = clean_mask(sal >= THRESHOLD)
-    if not first.any():
+    if not first.any() or _unsure(sal) <= SURE_UNSURE:
+        # sure already: a zoomed pass would change the mask by a few pixels (docs/subject.md)
         return first, judge_saliency(sal, first, peak, THRESHOLD)
     ys, xs = np.nonzero(first)
     box = (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1)
@@ -274,6 +286,13 @@ def model_mask(image: np.ndarray, model: SubjectModel, rect=None) -> tuple[np.nd
     # judged before the supports go: what the model was sure of, not what is kept of it
     verdict = judge_saliency(both, found, peak, THRESHOLD)
     return drop_supports(found, first, zoomed), verdict
+
+
+def _unsure(sal):
+    """The area of ``sal`` between 0.2 and 0.8 over its area at least ``THRESHOLD``: how
+    half-sure the model is (:func:`.judge_saliency`'s ``unsure``, computed the same way)."""
+    sure = max(float((sal >= THRESHOLD).mean()), 1e-9)
+    return float(((sal > 0.2) & (sal < 0.8)).mean()) / sure
 
 
 def _square_saliency(image, box, margin, model):
