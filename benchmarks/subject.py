@@ -31,8 +31,9 @@
 - ``--one-pass``: instead, on every photo (the 40 with ground truth scored, all counted for
   fallbacks), the stage's two passes against rules that skip the zoomed pass: when the
   zoomed square's side is at least X of the photo's long side, or when the first pass is
-  sure by :func:`judge_saliency`'s own figures (held, unsure), or both (docs/subject.md, "One
-  pass where the second adds nothing"): mean IoU, count >= 0.5, boundary F, fallbacks, skips.
+  sure by :func:`judge_saliency`'s own figures (held, unsure), or both, or sure and the square
+  under X (the stage's rule, ``SURE_UNSURE`` and ``SURE_SQUARE``; docs/subject.md, "One pass
+  where the second adds nothing"): mean IoU, count >= 0.5, boundary F, fallbacks, skips.
 - ``--candidates``: instead, the study of docs/subject.md's third round on the photos with
   ground truth: several candidate masks per photo (today's cut; GrabCut seeded at 0.7 and 1.4
   x Otsu; GrabCut in the middle 90% and 70% rectangles, with and without the saliency prior;
@@ -61,8 +62,8 @@ from dotpuzzle.image.load import load_photo
 from dotpuzzle.subject import find_subject, graphcut, subject_mask
 from dotpuzzle.subject import supports
 from dotpuzzle.subject.find import (BOX_MARGIN, THRESHOLD, ZOOM_MARGIN, _box_around, _grown,
-                                    _shrink, _square_saliency, _threshold, model_mask,
-                                    saliency_map)
+                                    _shrink, _square_saliency, _square_side, _threshold,
+                                    model_mask, saliency_map)
 from dotpuzzle.subject.supports import drop_supports
 from dotpuzzle.subject.zoo import resolve_model, shipped_model
 from dotpuzzle.subject.guided import guided_filter
@@ -511,13 +512,6 @@ def _confidence(sal, mask):
     return held, float(((sal > 0.2) & (sal < 0.8)).mean()) / sure
 
 
-def _square_side(box, h, w):
-    """The zoomed square's side over the photo's long side (as ``_square_saliency`` grows)."""
-    x0, y0, x1, y1 = box
-    side = max((x1 - x0) * (1 + 2 * ZOOM_MARGIN), (y1 - y0) * (1 + 2 * ZOOM_MARGIN))
-    return side / max(h, w)
-
-
 def _both_ways(image, model):
     """One photo's stage outcome with both passes and with the first only: each (mask,
     verdict), and the first pass's figures (square side, peak, held, unsure)."""
@@ -533,24 +527,29 @@ def _both_ways(image, model):
     found = clean_mask(both >= THRESHOLD)
     two = (drop_supports(found, first, zoomed), judge_saliency(both, found, peak, THRESHOLD))
     held, unsure = _confidence(sal, first)
-    return two, one, {"side": _square_side(box, *sal.shape), "peak": peak, "held": held,
+    side = _square_side(box, ZOOM_MARGIN) / max(sal.shape)
+    return two, one, {"side": side, "peak": peak, "held": held,
                       "unsure": unsure}
 
 
 def _one_pass_rules():
-    """The rules tried, by name: a test of the first pass's figures that skips the second."""
-    rules = {"never (the stage now)": lambda f: False, "always": lambda f: True}
+    """The rules tried, by name: a test of the first pass's figures that skips the second
+    (side: the zoomed square's over the photo's long side; held, unsure: judge_saliency's)."""
+    rules = {"never (the stage before)": lambda f: False, "always": lambda f: True}
     for x in (0.8, 0.85, 0.9, 0.95, 1.0, 1.05, 1.1):
-        rules[f"square side >= {x:g}"] = lambda f, x=x: f["side"] >= x
-    for held in (0.9, 0.95, 0.97):
-        for unsure in (0.1, 0.2, 0.3):
-            rules[f"held >= {held:g}, unsure <= {unsure:g}"] = (
-                lambda f, h=held, u=unsure: f["held"] >= h and f["unsure"] <= u)
+        rules[f"side >= {x:g}"] = lambda f, x=x: f["side"] >= x
+    for u in (0.05, 0.08, 0.1, 0.12, 0.13, 0.14, 0.15, 0.2):
+        rules[f"unsure <= {u:g}"] = lambda f, u=u: f["unsure"] <= u
+    for h in (0.95, 0.97):
+        rules[f"held >= {h:g}, unsure <= 0.2"] = lambda f, h=h: (f["held"] >= h
+                                                                 and f["unsure"] <= 0.2)
     for x in (0.8, 0.9, 1.0):
-        for held, unsure in ((0.9, 0.3), (0.95, 0.2)):
-            rules[f"side >= {x:g} and held >= {held:g}, unsure <= {unsure:g}"] = (
-                lambda f, x=x, h=held, u=unsure: f["side"] >= x and f["held"] >= h
-                and f["unsure"] <= u)
+        rules[f"side >= {x:g}, unsure <= 0.2"] = lambda f, x=x: (f["side"] >= x
+                                                                 and f["unsure"] <= 0.2)
+    for u in (0.1, 0.13, 0.15, 0.2):
+        for x in (0.9, 1.0, 1.1):
+            rules[f"unsure <= {u:g}, side < {x:g}"] = (
+                lambda f, u=u, x=x: f["unsure"] <= u and f["side"] < x)
     return rules
 
 
@@ -572,16 +571,18 @@ def one_pass_study(photos, truth_dir):
               f"unsure {f['unsure']:.3f}  two {per[path.stem][0]}  one {per[path.stem][1]}",
               flush=True)
     base = {s: per[s][0] for s in per}
+    scored_ids = sorted(s for s in per if base[s][1] is not None)
     for name, rule in _one_pass_rules().items():
         chosen = {s: per[s][1 if rule(figures[s]) else 0] for s in per}
-        scored = np.array([c[1:] for c in chosen.values() if c[1] is not None])
-        below = [s for s in chosen if chosen[s][1] is not None and chosen[s][1] < 0.5
-                 <= base[s][1]]
-        line = f"{name:44s} skips {sum(rule(figures[s]) for s in per):3d}; "
-        if len(scored):
-            line += (f"IoU {scored[:, 0].mean():.4f}, {(scored[:, 0] >= 0.5).sum()}, "
-                     f"BF {scored[:, 1].mean():.4f}; ")
-        print(line + f"fallbacks {sum(not c[0] for c in chosen.values())}"
+        below = [s for s in scored_ids if chosen[s][1] < 0.5 <= base[s][1]]
+        moved = sorted(s for s in per if chosen[s][0] != base[s][0])
+        cells = []
+        for part in (scored_ids[0::2], scored_ids[1::2], scored_ids) if scored_ids else ():
+            v = np.array([chosen[s][1:] for s in part])
+            cells.append(f"{v[:, 0].mean():.4f}, {(v[:, 0] >= 0.5).sum()}, BF {v[:, 1].mean():.4f}")
+        print(f"{name:30s} skips {sum(rule(figures[s]) for s in per):3d}; {' | '.join(cells)}; "
+              f"fallbacks {sum(not c[0] for c in chosen.values())}"
+              + (f" (changed: {', '.join(moved)})" if moved else "")
               + (f"; below 0.5 now: {', '.join(below)}" if below else ""))
 
 

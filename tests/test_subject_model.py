@@ -261,18 +261,25 @@ def test_unsure_is_half_sure_over_sure_area():
 
 
 def test_one_pass_where_the_first_is_sure(monkeypatch, chelsea):
-    """A first pass the model is sure of (the bar: half-sure area 0.06 of its sure area) is
-    the mask, the model run once; chelsea's (0.14) is zoomed on, run twice, its mask the
-    same as with the zoomed pass always run."""
-    img, bar = _long_bar()
+    """A first pass the model is sure of (the disc on texture: half-sure area 0.04 of its
+    sure area), its square smaller than the photo, is the mask: the model run once. Run
+    twice: the long bar, as sure, whose square is wider than the photo, and chelsea, less
+    sure (0.14), its mask the same as with the zoomed pass always run."""
+    img = _background()
+    disc = _disc(210, 140, 60)
+    img[disc] = (0.95, 0.85, 0.3)
     seen = _model_runs(monkeypatch)
     s = find_subject(img)
-    assert seen == [(H, W)] and not s.fallback and _iou(s.mask, bar) > 0.8
+    assert seen == [(H, W)] and not s.fallback and _iou(s.mask, disc) > 0.9
     sal, peak = model.model_saliency(img, shipped_model(), peak=True)
     assert find._unsure(sal) < find.SURE_UNSURE
     first = find.clean_mask(sal >= find.THRESHOLD)
-    assert np.array_equal(s.mask, first)
-    assert (s.fallback, s.reason) == (False, judge_saliency(sal, first, peak).reason)
+    assert np.array_equal(s.mask, first) and judge_saliency(sal, first, peak).clear
+    bar, _ = _long_bar()
+    sal = model.model_saliency(bar, shipped_model())
+    assert find._unsure(sal) < find.SURE_UNSURE
+    seen.clear()
+    assert not find_subject(bar).fallback and len(seen) == 2
     seen.clear()
     s = find_subject(chelsea)
     assert len(seen) == 2 and not s.fallback

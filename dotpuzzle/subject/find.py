@@ -2,9 +2,9 @@
 
 :func:`find_subject` is the stage's entry point. In ``auto`` mode with ``method="model"`` (the
 default) a salient-object model (:mod:`.model`) gives the saliency of the whole photo, then,
-unless it is sure already, of the square round the first mask's box, zoomed; their mean
-thresholded at 0.5 and cleaned,
-less its supports (:mod:`.supports`), is the mask, and the model's own confidence the verdict
+unless it is sure already of a subject smaller than the photo, of the square round the first
+mask's box, zoomed; their mean thresholded at 0.5 and cleaned, less its supports
+(:mod:`.supports`), is the mask, and the model's own confidence the verdict
 (:func:`.mask.judge_saliency`). In ``rect`` mode the model
 runs on the rectangle (cropped with a margin) and on the square round it, averaged. Without onnxruntime, or with
 ``method="saliency"``, the classical stage runs, on a small copy of the photo (320 pixels long
@@ -48,13 +48,15 @@ THRESHOLD = 0.5
 #: input does not squash the subject; on the 40 val masks with the official u2netp: mean IoU
 #: 0.802 -> 0.835, boundary F 0.772 -> 0.809, docs/subject.md)
 ZOOM_MARGIN = 0.15
-#: ... skipped when the first pass is already sure: its half-sure area (saliency between 0.2
-#: and 0.8) at most this share of its sure area (>= ``THRESHOLD``), the ``unsure`` figure of
-#: :func:`.judge_saliency`. On the 40 val masks the masks of 0.05-0.13 score the same as two
-#: passes (mean IoU +0.0001, boundary F -0.0006 at 0.1; the first to lose, 101087, is at
-#: 0.142) and the 100 val photos' fallbacks are the same 10; 15 of the 100 skip at 0.1
-#: (docs/subject.md, "One pass where the second adds nothing")
+#: ... skipped when the first pass is already sure, its half-sure area (saliency between 0.2
+#: and 0.8) at most ``SURE_UNSURE`` of its sure area (>= ``THRESHOLD``: the ``unsure`` figure
+#: of :func:`.judge_saliency`), and the square is a zoom, its side under ``SURE_SQUARE`` of the
+#: photo's long side (a larger square shows the photo zoomed out in its own proportions, which
+#: is where the second pass helps most: 42049's branch, 302008, 108082, the astronaut's flag).
+#: On the 40 val masks: mean IoU +0.0001, boundary F 0.000, the same 10 fallbacks of the 100
+#: val photos, 6 of which skip (docs/subject.md, "One pass where the second adds nothing")
 SURE_UNSURE = 0.1
+SURE_SQUARE = 1.0
 #: ``rect`` mode's two crops, averaged: the rectangle grown by ``RECT_MARGIN`` of its size on
 #: each side, and the square round it grown by ``RECT_SQUARE_MARGIN`` (true boxes + 5% of the
 #: 40 val masks: mean IoU 0.838 with one crop grown by 10% -> 0.849, docs/subject.md)
@@ -248,7 +250,8 @@ def model_mask(image: np.ndarray, model: SubjectModel, rect=None) -> tuple[np.nd
 
     ``auto`` (``rect`` None): the saliency of the whole image, thresholded at ``THRESHOLD``
     and cleaned (:func:`.clean_mask`), is the mask when the model is sure of it (its
-    half-sure area at most ``SURE_UNSURE`` of its sure area; judged by :func:`.judge_saliency`);
+    half-sure area at most ``SURE_UNSURE`` of its sure area) and the square below is smaller
+    than ``SURE_SQUARE`` of the photo's long side (judged by :func:`.judge_saliency`);
     otherwise the saliency of the square round that
     first mask's box grown by ``ZOOM_MARGIN`` (the model sees the subject at its full input
     size and in its own proportions, so its outline is finer), the two averaged (the zoomed
@@ -272,11 +275,13 @@ def model_mask(image: np.ndarray, model: SubjectModel, rect=None) -> tuple[np.nd
         return found, judge(found)
     sal, peak = learned.model_saliency(image, model, peak=True)
     first = clean_mask(sal >= THRESHOLD)
-    if not first.any() or _unsure(sal) <= SURE_UNSURE:
-        # sure already: a zoomed pass would change the mask by a few pixels (docs/subject.md)
+    if not first.any():
         return first, judge_saliency(sal, first, peak, THRESHOLD)
     ys, xs = np.nonzero(first)
     box = (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1)
+    if _unsure(sal) <= SURE_UNSURE and _square_side(box, ZOOM_MARGIN) < SURE_SQUARE * max(h, w):
+        # sure already, and a zoom would move its outline by a few pixels (docs/subject.md)
+        return first, judge_saliency(sal, first, peak, THRESHOLD)
     zoomed = _square_saliency(image, box, ZOOM_MARGIN, model)
     # judged on both passes, but with the whole photo's peak: a small subject the whole
     # photo's pass is unsure of is sure once zoomed (BSDS 167062, 300091), while a zoomed
@@ -295,14 +300,21 @@ def _unsure(sal):
     return float(((sal > 0.2) & (sal < 0.8)).mean()) / sure
 
 
+def _square_side(box, margin):
+    """The side of the square round ``box`` (x0, y0, x1, y1) grown by ``margin`` of its size
+    on each side."""
+    x0, y0, x1, y1 = (float(v) for v in box)
+    dx, dy = margin * (x1 - x0), margin * (y1 - y0)
+    return max(x1 - x0 + 2 * dx, y1 - y0 + 2 * dy)
+
+
 def _square_saliency(image, box, margin, model):
     """The model's saliency of the square round ``box`` (x0, y0, x1, y1) grown by ``margin``
     of its size on each side, at the image's size (0 outside the square). Where the square
     leaves the image its edge pixels are repeated: a square the model sees undistorted."""
     h, w = image.shape[:2]
     x0, y0, x1, y1 = (float(v) for v in box)
-    dx, dy = margin * (x1 - x0), margin * (y1 - y0)
-    side = max(x1 - x0 + 2 * dx, y1 - y0 + 2 * dy)
+    side = _square_side(box, margin)
     cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
     sx0, sy0 = int(round(cx - side / 2)), int(round(cy - side / 2))
     sx1, sy1 = int(round(cx + side / 2)), int(round(cy + side / 2))
