@@ -34,6 +34,12 @@
   sure by :func:`judge_saliency`'s own figures (held, unsure), or both, or sure and the square
   under X (the stage's rule, ``SURE_UNSURE`` and ``SURE_SQUARE``; docs/subject.md, "One pass
   where the second adds nothing"): mean IoU, count >= 0.5, boundary F, fallbacks, skips.
+  With ``--rect-margin M``, the same for ``rect`` on the true boxes: the rectangle's crop
+  (grown by ``RECT_MARGIN``) alone against the stage's two crops averaged, when the box is
+  near square or that crop's saliency is sure.
+- ``--one-pass-time``: instead, the CPU time of ``model_mask`` (auto) on every photo with the
+  stage's one-pass rule and without it (``SURE_UNSURE`` < 0), alternated in one process,
+  ``--runs`` rounds: medians, totals, the photos that skip.
 - ``--candidates``: instead, the study of docs/subject.md's third round on the photos with
   ground truth: several candidate masks per photo (today's cut; GrabCut seeded at 0.7 and 1.4
   x Otsu; GrabCut in the middle 90% and 70% rectangles, with and without the saliency prior;
@@ -60,14 +66,14 @@ from skimage.morphology import convex_hull_image
 from dotpuzzle.image.lab import rgb_to_lab_planes
 from dotpuzzle.image.load import load_photo
 from dotpuzzle.subject import find_subject, graphcut, subject_mask
-from dotpuzzle.subject import supports
+from dotpuzzle.subject import find as find_mod, supports
 from dotpuzzle.subject.find import (BOX_MARGIN, THRESHOLD, ZOOM_MARGIN, _box_around, _grown,
                                     _shrink, _square_saliency, _square_side, _threshold,
                                     model_mask, saliency_map)
 from dotpuzzle.subject.supports import drop_supports
 from dotpuzzle.subject.zoo import resolve_model, shipped_model
 from dotpuzzle.subject.guided import guided_filter
-from dotpuzzle.subject.mask import clean_mask, judge, judge_saliency, resize_mask
+from dotpuzzle.subject.mask import Verdict, clean_mask, judge, judge_saliency, resize_mask
 from dotpuzzle.subject.model import model_saliency
 from dotpuzzle.subject.superpixels import superpixels
 
@@ -144,6 +150,8 @@ def main(argv=None):
                     help="the model's refinements study (IoU and boundary F per candidate)")
     ap.add_argument("--one-pass", action="store_true",
                     help="the one-pass study: rules that skip the zoomed pass")
+    ap.add_argument("--one-pass-time", action="store_true",
+                    help="the model stage's CPU with and without the one-pass rule")
     args = ap.parse_args(argv)
     opts = _options(args.set)
     if args.model:
@@ -155,8 +163,12 @@ def main(argv=None):
         return refinement_study(photos, args.truth)
     if args.supports:
         return refinement_study(photos, args.truth, supports_candidates)
+    if args.one_pass and args.rect_margin is not None:
+        return rect_one_pass_study(photos, args.truth, args.rect_margin)
     if args.one_pass:
         return one_pass_study(photos, args.truth)
+    if args.one_pass_time:
+        return one_pass_timing(photos, args.runs)
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
     ious, fallbacks, thumbs, times = {}, [], [], []
@@ -584,6 +596,94 @@ def one_pass_study(photos, truth_dir):
               f"fallbacks {sum(not c[0] for c in chosen.values())}"
               + (f" (changed: {', '.join(moved)})" if moved else "")
               + (f"; below 0.5 now: {', '.join(below)}" if below else ""))
+
+
+def _rect_both_ways(image, rect, model):
+    """One photo's ``rect`` mask with both crops and with the rectangle's alone, and the
+    figures of the rectangle's (its box's long side over its short, its unsure ratio)."""
+    h, w = image.shape[:2]
+    box = find_mod._check_rect(rect, w, h)
+    grown = np.zeros((h, w), np.float32)
+    ys, xs = _grown(box, find_mod.RECT_MARGIN, h, w)
+    grown[ys, xs] = model_saliency(image[ys, xs], model)
+    square = _square_saliency(image, box, find_mod.RECT_SQUARE_MARGIN, model)
+    inside = np.zeros((h, w), bool)
+    inside[box[1]:box[3], box[0]:box[2]] = True
+    two = clean_mask(((grown + square) / 2 >= THRESHOLD) & inside)
+    one = clean_mask((grown >= THRESHOLD) & inside)
+    bw, bh = box[2] - box[0], box[3] - box[1]
+    return two, one, {"aspect": max(bw, bh) / min(bw, bh),
+                      "unsure": find_mod._unsure(grown[ys, xs])}
+
+
+def rect_one_pass_study(photos, truth_dir, margin):
+    """Print, for rules that run only the rectangle's crop in ``rect`` (true boxes grown by
+    ``margin``), the mean IoU, count >= 0.5 and boundary F (tune | held out | all)."""
+    model = shipped_model()
+    per, figures = {}, {}
+    for path in photos:
+        truth = truth_dir / f"{path.stem}.png"
+        if not truth.exists():
+            continue
+        photo = load_photo(path)
+        gt = np.asarray(Image.open(truth).convert("L")) >= 128
+        two, one, figures[path.stem] = _rect_both_ways(
+            photo.image, _true_box(truth, photo, margin), model)
+        per[path.stem] = [_scored(m, Verdict(True, "", 0.0, 0.0, 1), gt) for m in (two, one)]
+        f = figures[path.stem]
+        print(f"{path.stem}  aspect {f['aspect']:.2f}  unsure {f['unsure']:.3f}  "
+              f"two {per[path.stem][0][1:]}  one {per[path.stem][1][1:]}", flush=True)
+    rules = {"never (the stage)": lambda f: False, "always": lambda f: True}
+    for a in (1.1, 1.2, 1.3, 1.5):
+        rules[f"aspect <= {a:g}"] = lambda f, a=a: f["aspect"] <= a
+    for u in (0.05, 0.1, 0.15, 0.2):
+        rules[f"unsure <= {u:g}"] = lambda f, u=u: f["unsure"] <= u
+        rules[f"unsure <= {u:g}, aspect <= 1.3"] = (
+            lambda f, u=u: f["unsure"] <= u and f["aspect"] <= 1.3)
+    ids = sorted(per)
+    for name, rule in rules.items():
+        cells = []
+        for part in (ids[0::2], ids[1::2], ids):
+            v = np.array([per[s][1 if rule(figures[s]) else 0][1:] for s in part])
+            cells.append(f"{v[:, 0].mean():.4f}, {(v[:, 0] >= 0.5).sum()}, BF {v[:, 1].mean():.4f}")
+        print(f"{name:30s} skips {sum(rule(figures[s]) for s in ids):3d}; {' | '.join(cells)}")
+
+
+def one_pass_timing(photos, rounds):
+    """Print the CPU seconds of ``model_mask`` (auto) a photo with the one-pass rule and
+    without, alternated photo by photo in this process (the median of ``rounds`` each)."""
+    model = shipped_model()
+    images = {p.stem: load_photo(p).image for p in photos}
+    model_mask(next(iter(images.values())), model)              # the session made
+    rule, real, runs = find_mod.SURE_UNSURE, find_mod.learned.model_saliency, []
+    cpu, skipped = {"with": {}, "without": {}}, set()
+    find_mod.learned.model_saliency = lambda *a, **k: runs.append(1) or real(*a, **k)
+    try:
+        for stem, image in images.items():
+            for _ in range(rounds):
+                for name, value in (("with", rule), ("without", -1.0)):
+                    find_mod.SURE_UNSURE = value
+                    runs.clear()
+                    c = time.process_time()
+                    model_mask(image, model)
+                    cpu[name].setdefault(stem, []).append(time.process_time() - c)
+                    if name == "with" and len(runs) == 1:
+                        skipped.add(stem)
+    finally:
+        find_mod.SURE_UNSURE, find_mod.learned.model_saliency = rule, real
+    med = {n: np.array([np.median(v) for v in per.values()]) for n, per in cpu.items()}
+    print(f"{len(images)} photos x {rounds} rounds, alternated; load average "
+          f"{os.getloadavg()[0]:.1f}; skipped with the rule: {len(skipped)} "
+          f"({', '.join(sorted(skipped))})")
+    for name, v in med.items():
+        print(f"{name:8s} the rule: median {np.median(v) * 1e3:.0f} ms CPU a photo, total "
+              f"{v.sum():.1f} s")
+    print(f"total with / without: {med['with'].sum() / med['without'].sum():.3f}")
+    if skipped:
+        keys = list(cpu["with"])
+        mine = [keys.index(s) for s in skipped]
+        print(f"the photos that skip: median {np.median(med['with'][mine]) * 1e3:.0f} ms CPU "
+              f"with the rule, {np.median(med['without'][mine]) * 1e3:.0f} ms without")
 
 
 def _scored(mask, verdict, gt):
