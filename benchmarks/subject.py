@@ -531,7 +531,8 @@ def _both_ways(image, model):
     first = clean_mask(sal >= THRESHOLD)
     one = (first, judge_saliency(sal, first, peak, THRESHOLD))
     if not first.any():
-        return one, one, {"side": 0.0, "peak": peak, "held": 0.0, "unsure": 9.0}
+        return one, one, {"side": 0.0, "peak": peak, "held": 0.0, "unsure": 9.0,
+                          "clear": False}
     ys, xs = np.nonzero(first)
     box = (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1)
     zoomed = _square_saliency(image, box, ZOOM_MARGIN, model)
@@ -540,8 +541,8 @@ def _both_ways(image, model):
     two = (drop_supports(found, first, zoomed), judge_saliency(both, found, peak, THRESHOLD))
     held, unsure = _confidence(sal, first)
     side = _square_side(box, ZOOM_MARGIN) / max(sal.shape)
-    return two, one, {"side": side, "peak": peak, "held": held,
-                      "unsure": unsure}
+    return two, one, {"side": side, "peak": peak, "held": held, "unsure": unsure,
+                      "clear": one[1].clear}
 
 
 def _one_pass_rules():
@@ -562,6 +563,9 @@ def _one_pass_rules():
         for x in (0.9, 1.0, 1.1):
             rules[f"unsure <= {u:g}, side < {x:g}"] = (
                 lambda f, u=u, x=x: f["unsure"] <= u and f["side"] < x)
+    rules["the stage: unsure <= SURE_UNSURE, side < SURE_SQUARE, the one pass clear"] = (
+        lambda f: f["unsure"] <= find_mod.SURE_UNSURE and f["side"] < find_mod.SURE_SQUARE
+        and f["clear"])
     return rules
 
 

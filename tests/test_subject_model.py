@@ -287,6 +287,24 @@ def test_one_pass_where_the_first_is_sure(monkeypatch, chelsea):
     assert np.array_equal(find_subject(chelsea).mask, s.mask)
 
 
+@pytest.mark.parametrize("radius, runs", [(30, 1), (8, 2)])
+def test_a_sure_first_pass_judged_unclear_is_zoomed_on(monkeypatch, radius, runs):
+    """A first pass sure of a subject too small to be clear (a disc of radius 8: 0.17% of the
+    photo) still gets its zoomed pass, which may save it; a larger one (radius 30) is not
+    zoomed on. The model is a fake: 1 on the disc's colour, 0 elsewhere (sure everywhere)."""
+    img = _background()
+    img[_disc(210, 140, radius)] = (0.95, 0.85, 0.3)
+
+    def fake(image, *a, peak=False, **k):
+        sal = (np.abs(image - np.array([0.95, 0.85, 0.3], np.float32)).sum(-1) < 0.05)
+        sal = sal.astype(np.float32)
+        return (sal, 0.99) if peak else sal
+    monkeypatch.setattr(model, "model_saliency", fake)
+    seen = _model_runs(monkeypatch)
+    s = find_subject(img)
+    assert len(seen) == runs and s.fallback == (radius == 8)
+
+
 def test_thread_counts_give_the_same_bytes(chelsea):
     """The session's threads (the cores, at most MAX_THREADS) leave the outputs as one
     thread's, bit for bit: the masks do not depend on the machine's cores."""

@@ -250,8 +250,8 @@ def model_mask(image: np.ndarray, model: SubjectModel, rect=None) -> tuple[np.nd
 
     ``auto`` (``rect`` None): the saliency of the whole image, thresholded at ``THRESHOLD``
     and cleaned (:func:`.clean_mask`), is the mask when the model is sure of it (its
-    half-sure area at most ``SURE_UNSURE`` of its sure area) and the square below is smaller
-    than ``SURE_SQUARE`` of the photo's long side (judged by :func:`.judge_saliency`);
+    half-sure area at most ``SURE_UNSURE`` of its sure area), the square below is smaller
+    than ``SURE_SQUARE`` of the photo's long side and :func:`.judge_saliency` finds it clear;
     otherwise the saliency of the square round that
     first mask's box grown by ``ZOOM_MARGIN`` (the model sees the subject at its full input
     size and in its own proportions, so its outline is finer), the two averaged (the zoomed
@@ -280,8 +280,11 @@ def model_mask(image: np.ndarray, model: SubjectModel, rect=None) -> tuple[np.nd
     ys, xs = np.nonzero(first)
     box = (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1)
     if _unsure(sal) <= SURE_UNSURE and _square_side(box, ZOOM_MARGIN) < SURE_SQUARE * max(h, w):
-        # sure already, and a zoom would move its outline by a few pixels (docs/subject.md)
-        return first, judge_saliency(sal, first, peak, THRESHOLD)
+        # sure already, and a zoom would move its outline by a few pixels (docs/subject.md);
+        # a subject the first pass alone judges unclear is zoomed on still (it may be saved)
+        verdict = judge_saliency(sal, first, peak, THRESHOLD)
+        if verdict.clear:
+            return first, verdict
     zoomed = _square_saliency(image, box, ZOOM_MARGIN, model)
     # judged on both passes, but with the whole photo's peak: a small subject the whole
     # photo's pass is unsure of is sure once zoomed (BSDS 167062, 300091), while a zoomed
