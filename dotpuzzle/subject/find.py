@@ -53,7 +53,7 @@ ZOOM_MARGIN = 0.15
 #: of :func:`.judge_saliency`), and the square is a zoom, its side under ``SURE_SQUARE`` of the
 #: photo's long side (a larger square shows the photo zoomed out in its own proportions, which
 #: is where the second pass helps most: 42049's branch, 302008, 108082, the astronaut's flag).
-#: On the 40 val masks: mean IoU +0.0001, boundary F 0.000, the same 10 fallbacks of the 100
+#: On the 40 val masks: mean IoU +0.0001, boundary F the same, the same 10 fallbacks of the 100
 #: val photos, 6 of which skip (docs/subject.md, "One pass where the second adds nothing")
 SURE_UNSURE = 0.1
 SURE_SQUARE = 1.0
