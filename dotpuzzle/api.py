@@ -22,20 +22,21 @@ import time
 from dataclasses import replace
 from importlib.util import find_spec
 
+# Only what make needs before its subject thread starts is imported here (the options, the
+# photo's loading, the model's session: numpy, Pillow, no scipy). The later stages (image's
+# edges, walk/, drawing's line, puzzle/: scipy, skimage, rustworkx, reportlab, 0.6 s idle)
+# are imported by the functions that use them, and by make on its main thread once the
+# model's first pass has begun on the subject's (:func:`_later_stages`): onnxruntime's run
+# releases the GIL, so the imports take the other core instead of delaying the model.
 from .image import rows
-from .image.edges import detect_edges
 from .errors import InputError, UsageError
-from .walk.graph import graph_from_edges
 from .drawing.traced import Drawing, check_level, puzzle_edges
 from .image.load import Photo, load_photo
 from .options import (JUMPS, ORIENTATIONS, PAGES, _check_pair, _check_point, _choice, _whole,
                       check_make_options, params_from, subject_spec)
 from .params import Params
-from .puzzle.compose import (LINE_PER_DOT, _carrying, _fits, _line_stats, _outgrown,
-                             _puzzle_line, _whole_photo, printed_subject, subject_drawing)
 from .results import edges_json, result_json, save_json, subject_json
 from .subject.zoo import check_model, resolve_model, shipped_model
-from .walk.path import find_path
 from .timing import Timings
 
 __all__ = ["Drawing", "JUMPS", "LINE_PER_DOT", "ORIENTATIONS", "PAGES", "beside",
@@ -44,6 +45,15 @@ __all__ = ["Drawing", "JUMPS", "LINE_PER_DOT", "ORIENTATIONS", "PAGES", "beside"
            "params_from", "photo_subject", "puzzle_edges", "result_json", "save_json",
            "subject_drawing", "subject_json", "subject_spec", "trace", "traced_with_subject",
            "warm_subject_model"]
+
+
+def __getattr__(name):
+    """The names re-exported from puzzle.compose, imported on first use (PEP 562; see the
+    imports above)."""
+    if name in ("LINE_PER_DOT", "subject_drawing"):
+        from .puzzle import compose
+        return getattr(compose, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def trace(photo, params: Params = Params(), start=None, end=None, work_size: int = 1024,
@@ -67,6 +77,10 @@ def trace(photo, params: Params = Params(), start=None, end=None, work_size: int
     UsageError
         Only one of start/end, or one outside the photo.
     """
+    from .image.edges import detect_edges
+    from .walk.graph import graph_from_edges
+    from .walk.path import find_path
+
     t = Timings()
     if not isinstance(photo, Photo):
         with t("load"):
@@ -113,6 +127,8 @@ def edges(photo, *, params: Params = Params(), work_size: int = 1024,
     InputError
         The photo cannot be read, or has no contours.
     """
+    from .image.edges import detect_edges
+
     t = Timings()
     if not isinstance(photo, Photo):
         with t("load"):
@@ -192,6 +208,8 @@ def _subject_traced(drawing: Drawing) -> Drawing:
     edges, their graph and walk (the paper's, as a whole photo's); a fallback's (the whole
     photo) is the drawing itself."""
     from .subject.contours import drawn_contours
+    from .walk.graph import graph_from_edges
+    from .walk.path import find_path
     if drawing.subject.mask.all() or drawing.subject.fallback:
         return drawing
     t = Timings()
@@ -210,6 +228,7 @@ def _subject_traced(drawing: Drawing) -> Drawing:
 
 def _fallen_back(subject):
     """A fallback ``subject`` (of its own mode, with its reason) as the whole photo."""
+    from .puzzle.compose import _whole_photo
     h, w = subject.mask.shape
     whole = _whole_photo(h, w, subject.reason)
     return replace(whole, mode=subject.mode, method="all")
@@ -252,6 +271,8 @@ def make_puzzle(drawing: Drawing, level: int | None = None, dots: int | None = N
     -------
     Puzzle
     """
+    from .puzzle.compose import (LINE_PER_DOT, _carrying, _fits, _line_stats, _outgrown,
+                                 _puzzle_line, printed_subject)
     from .puzzle.layout import dot_count, fewest_dots, layout_puzzle
     from .puzzle.template import Template, load_template
 
@@ -461,6 +482,7 @@ def make(photo, *, params: Params = Params(), work_size: int = 1024, level: int 
     puzzle = make_puzzle(drawing, level, dots, difficulty, tpl, title, page, seed,
                          orientation=orientation, subject=drawing.subject, jumps=jumps)
     if puzzle.subject.get("fallback") and not drawing.subject.fallback:
+        from .puzzle.compose import _whole_photo
         # fell back for the dots: the mask used is all
         drawing = replace(drawing, subject=_whole_photo(*drawing.edges.shape,
                                                         puzzle.subject["reason"]))
@@ -480,7 +502,7 @@ def _made_drawing(photo, params, subject, model, start, end, work_size, keep_fil
                 photo = load_photo(photo, work_size)
         subject = check_subject(photo, subject)       # refused now, not after the trace
         return traced_with_subject(photo, params, subject, model, start, end, work_size,
-                                   keep_filtered, timings=t, kernels=kernels)
+                                   keep_filtered, timings=t, kernels=kernels, puzzle=True)
     finally:
         session_done(wait_only=True)
 
@@ -491,7 +513,7 @@ def _floats(xy):
 
 def traced_with_subject(photo: Photo, params: Params, subject, model=None, start=None,
                         end=None, work_size: int = 1024, keep_filtered: bool = False,
-                        timings=None, kernels=None) -> Drawing:
+                        timings=None, kernels=None, puzzle: bool = False) -> Drawing:
     """:func:`trace` and the photo's subject (:func:`photo_subject`, timed as ``subject``),
     the subject found on a thread of its own (:func:`beside`) while this one traces: neither
     needs the other's result, onnxruntime's runs and the image kernels release the GIL, and
@@ -521,6 +543,9 @@ def traced_with_subject(photo: Photo, params: Params, subject, model=None, start
     kernels : int, optional
         The kernels' threads while the model runs (default: the split of
         :func:`~dotpuzzle.subject.model.split`, where a model runs).
+    puzzle : bool
+        A puzzle is made of the drawing next (``make``): the puzzle stage's modules are
+        imported beside the model too (:func:`_later_stages`).
 
     Returns
     -------
@@ -539,10 +564,17 @@ def traced_with_subject(photo: Photo, params: Params, subject, model=None, start
         _check_point("end", end, photo)
     if kernels is None:
         kernels = kernel_share(model, subject, params.subject_method)
+    model_runs = _runs_model(model, subject, params.subject_method) and _onnxruntime_found()
+    if not model_runs:
+        # the classical stage imports scipy on the subject's thread: the later stages' imports
+        # go first, so that no two threads import the same modules at once
+        _later_stages(puzzle)
     notices = []
     subject_done = beside(_found_subject, photo, subject, model, params.subject_method,
                           notices, kernels=kernels)
     try:
+        if model_runs:
+            _later_stages(puzzle)       # while the model's first pass runs
         drawing = trace(photo, params, start, end, work_size, keep_filtered)
     except BaseException:               # KeyboardInterrupt too: the thread is awaited
         subject_done(wait_only=True)
@@ -671,13 +703,32 @@ def _session_early(model, subject, method):
         return None, _no_wait
     from .subject import model as stage
     path = str(model.path)
-    try:
-        present = find_spec("onnxruntime") is not None
-    except (ValueError, ImportError):       # a stub module without a spec: not usable
-        present = False
-    if not present or stage.made(path):
+    if not _onnxruntime_found() or stage.made(path):
         return kernels, _no_wait
     return kernels, beside(_session, stage, path)
+
+
+def _onnxruntime_found() -> bool:
+    """Whether onnxruntime is installed, without importing it (make's session thread does)."""
+    try:
+        return find_spec("onnxruntime") is not None
+    except (ValueError, ImportError):       # a stub module without a spec: not usable
+        return False
+
+
+def _later_stages(puzzle: bool = False) -> None:
+    """The trace's modules, and with ``puzzle`` the puzzle stage's, imported now on this
+    thread: what :func:`trace` and :func:`make_puzzle` would import on first use (scipy,
+    skimage, rustworkx, reportlab: 0.6 s idle). make's main thread calls it once the
+    subject's thread has begun the model's first pass, which releases the GIL, so that the
+    imports take the other core rather than delay the model. The image stage's come first:
+    its scipy.ndimage is what the subject's thread needs next (to clean the first mask)."""
+    from .image import edges        # noqa: F401 - each imported for the time it takes
+    from .walk import path          # noqa: F401
+    from .drawing import line       # noqa: F401
+    if puzzle:
+        from .subject import contours               # noqa: F401
+        from .puzzle import compose, layout, page   # noqa: F401
 
 
 def _no_wait(wait_only=False):

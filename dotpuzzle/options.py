@@ -131,8 +131,7 @@ def check_make_options(*, params: Params = Params(), work_size: int = 1024, leve
     InputError
         A template file that cannot be read or parsed.
     """
-    from .puzzle.layout import dot_count
-    from .puzzle.template import Template, load_template
+    from .puzzle.template import Template, dot_count, load_template
 
     if not isinstance(params, Params):
         raise UsageError("expected a dotpuzzle.Params", param="params",

@@ -139,7 +139,6 @@ def _make_output(args):
 
 def cmd_make(args):
     from .. import api
-    from ..puzzle.page import save_pdf, save_png, save_svg
 
     out = _make_output(args)
     check_output_path(out, "output", [args.photo], (".pdf",))
@@ -158,6 +157,9 @@ def cmd_make(args):
             print(f"dotpuzzle: {args.photo}: {why}, so the whole photo's most significant "
                   f"contours are drawn instead{_hint(puzzle.subject.get('mode', 'auto'))}",
                   file=sys.stderr)
+        # imported once make has begun its model (page.py loads the puzzle stage, scipy's
+        # spatial among it): api.make imported it beside the model's first pass
+        from ..puzzle.page import save_pdf, save_png, save_svg
         t0 = time.perf_counter()
         save_pdf(puzzle, out)
         drawing.timings["pdf"] = time.perf_counter() - t0

@@ -6,17 +6,24 @@ line are derived from one of them.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import UsageError
-from ..image.edges import Edges
-from ..image.load import Photo
 from ..params import Params
 from ..timing import Timings
-from ..walk.graph import Graph
-from ..walk.path import EulerPath
-from .line import Line, draw_line, kept_span, significant_edges
+
+if TYPE_CHECKING:
+    from ..image.edges import Edges
+    from ..image.load import Photo
+    from ..walk.graph import Graph
+    from ..walk.path import EulerPath
+    from .line import Line
+
+# The line's modules (scipy, rustworkx) are imported by the methods that draw: api.py and
+# options.py import this module (Drawing, check_level) before make starts its model, so it
+# must not load the later stages.
 
 
 @dataclass(frozen=True)
@@ -45,6 +52,7 @@ class Drawing:
         become auxiliary connections): how a puzzle fits its line to its number of dots. The
         line then runs from its first to its last kept edge, or over the walk's ``span``.
         """
+        from .line import draw_line, kept_span, significant_edges
         level = self.levels if level is None else int(level)
         check_level(level, self.levels)
         t = Timings()
@@ -66,6 +74,7 @@ class Drawing:
     def puzzle_span(self, level: int, dots: int):
         """The walk stretch a puzzle of ``dots`` dots at ``level`` draws: give it to the puzzles
         of a differentiated set so that they all share their start and end."""
+        from .line import kept_span, significant_edges
         keep = significant_edges(self.path.graph, level, puzzle_edges(dots))
         return kept_span(self.path.walk, keep)
 

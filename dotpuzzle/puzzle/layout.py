@@ -27,12 +27,11 @@ from ..drawing.fonts import BOLD, REGULAR, register_fonts
 from .labels import dot_radii, merged_pairs, misattached, place_labels
 from ..drawing.line import Line
 from ..polyline import arclength, resample
-from .template import DIFFICULTY_DOTS, PAGES_MM, Template
+from .template import DIFFICULTY_DOTS, PAGES_MM, Template, dot_count
 from ..timing import Timings
 
 PT_MM = 25.4 / 72.0
 DIGIT_HEIGHT = 0.73      # height of Vera's digits, in ems
-MAX_DOTS = 2000
 DROP_SHARE = 0.3         # at most this share of the dots go to keep numbers off the line
 ANEW_ROUNDS = 3          # else so many rounds of fewer dots placed anew, then they go
 MIN_LABEL_PT = 7.0       # the smallest number a template may print (docs/templates.md)
@@ -146,18 +145,6 @@ def fewest_dots(difficulty=None, dots=None, template: Template | None = None) ->
     diff = difficulty or (template.difficulty if template else "medium")
     dot_count(diff, None, template)                     # the same errors
     return DIFFICULTY_DOTS[diff][0]
-
-
-def dot_count(difficulty=None, dots=None, template: Template | None = None) -> int:
-    """K from ``dots``, else ``difficulty``, else the template's difficulty."""
-    if dots is not None:
-        if not 10 <= dots <= MAX_DOTS:
-            raise UsageError(f"must lie in 10..{MAX_DOTS}", param="dots", value=dots)
-        return int(dots)
-    diff = difficulty or (template.difficulty if template else "medium")
-    if diff not in DIFFICULTY_DOTS:
-        raise UsageError("choose easy, medium, hard or expert", param="difficulty", value=diff)
-    return DIFFICULTY_DOTS[diff][2]
 
 
 def picture_scale(template: Template, size, page: str | None = None,

@@ -17,6 +17,7 @@ from ..errors import InputError, UsageError
 PAGES_MM = {"a4": (210.0, 297.0), "letter": (215.9, 279.4)}
 DIFFICULTY_DOTS = {"easy": (20, 40, 30), "medium": (50, 100, 75), "hard": (100, 200, 150),
                    "expert": (300, 1000, 450)}
+MAX_DOTS = 2000
 MIN_MARGIN_MM = 6.35        # 0.25 in, what print-on-demand needs outside
 _COLOR = re.compile(r"^#[0-9a-fA-F]{6}$")
 
@@ -142,3 +143,16 @@ def load_template(name_or_file: str | None) -> Template:
         raise UsageError(f"no such template (built in: {', '.join(builtin_names())}; "
                          f"or give a .toml file)", param="template", value=name)
     return parse_template(f.read_text(encoding="utf-8"), name)
+
+
+def dot_count(difficulty=None, dots=None, template: Template | None = None) -> int:
+    """K from ``dots``, else ``difficulty``, else the template's difficulty (here, not in
+    layout.py, so that make checks its options before the puzzle stage's modules load)."""
+    if dots is not None:
+        if not 10 <= dots <= MAX_DOTS:
+            raise UsageError(f"must lie in 10..{MAX_DOTS}", param="dots", value=dots)
+        return int(dots)
+    diff = difficulty or (template.difficulty if template else "medium")
+    if diff not in DIFFICULTY_DOTS:
+        raise UsageError("choose easy, medium, hard or expert", param="difficulty", value=diff)
+    return DIFFICULTY_DOTS[diff][2]

@@ -31,11 +31,16 @@ from PIL import Image
 
 from ..errors import UsageError
 from ..image.lab import rgb_to_lab_planes
-from . import graphcut, model as learned, saliency
+from . import model as learned
 from .mask import Verdict, clean_mask, judge, judge_saliency, resize_mask
-from .superpixels import superpixels
 from .supports import drop_supports
 from .zoo import SubjectModel, shipped_model
+
+# The classical stage's modules (the graph cut, the saliency measures: scipy.sparse's
+# solvers, skimage's SLIC) are imported where they are used: the model's first pass, on
+# make's subject thread, then needs only this module, .model and onnxruntime, and begins
+# while the main thread imports the edge stage (mask and supports load scipy.ndimage on
+# their first call, not here).
 
 MODES = ("auto", "rect", "mask", "all")
 #: How ``auto`` and ``rect`` find the mask: the model, or the classical saliency + graph cut
@@ -353,6 +358,9 @@ def subject_mask(image: np.ndarray, rect=None, size: int = SIZE, segments: int =
     The work of ``auto`` (``rect`` None) and ``rect`` modes of :func:`find_subject`, without
     the fallback; parameters as there, ``rect`` already checked.
     """
+    from . import graphcut
+    from .superpixels import superpixels
+
     h, w = image.shape[:2]
     small = _shrink(image, size)
     sh, sw = small.shape[:2]
@@ -387,6 +395,7 @@ def saliency_map(lab: np.ndarray, regions) -> np.ndarray:
     the subject's colour recurs in the background, the pixel ones on textured backgrounds.
     Their mean scores better than any one or pair of them (docs/subject.md).
     """
+    from . import saliency
     rbd = saliency.rbd_saliency(regions)[0]
     mr = saliency.manifold_ranking(regions)
     return (rbd[regions.labels] + mr[regions.labels] + saliency.mbd_saliency(lab)
@@ -411,6 +420,7 @@ def _rect_seeds(lab, rect, segments):
     models start from the saliency of the crop rather than the whole rectangle, which would
     put the background around the subject into the subject's model.
     """
+    from .superpixels import superpixels
     x0, y0, x1, y1 = rect
     crop = np.ascontiguousarray(lab[y0:y1, x0:x1])
     share = crop.shape[0] * crop.shape[1] / (lab.shape[0] * lab.shape[1])

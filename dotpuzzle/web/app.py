@@ -156,7 +156,7 @@ async def healthz(request: Request):
 async def api_options(request: Request):
     """GET /api/options: what the form offers, so the page never hard-codes it."""
     from ..puzzle.template import DIFFICULTY_DOTS, builtin_names, load_template
-    from ..puzzle.layout import MAX_DOTS
+    from ..puzzle.template import MAX_DOTS
     from ..subject.zoo import shipped_model
     st = request.app.state
     templates = []
