@@ -7,7 +7,7 @@ Each ``--venv`` is a virtual environment with dotpuzzle installed as a user inst
 so that a change in the machine's load falls on both), the wall and CPU seconds (user + sys
 of the process and its children) of:
 
-- ``import dotpuzzle`` and ``dotpuzzle --help``;
+- ``import dotpuzzle``, ``import dotpuzzle.api`` and ``dotpuzzle --help``;
 - the first ``dotpuzzle make`` after an install of a 1 MP photo (1155x866: numba's cache beside
   the installed package emptied first, so every numba kernel compiles; Cython kernels were
   built at install);
@@ -15,7 +15,11 @@ of the process and its children) of:
 - a warm ``make`` of the 1 MP photo at the default difficulty and at expert;
 - a warm ``make`` of a 12 MP photo (4000x3000, the same picture), at the default work size.
 
-Prints a Markdown table of medians with the load average before and after each row's runs.
+Prints a Markdown table of medians with the load average before and after each row's runs,
+and with two or more versions the median of each run's wall ratio to the first version's
+(the runs paired as they alternate, so that a change of load falls on both). ``--only
+WORDS`` keeps the measures whose name holds one of them (``--only import,help,warm make
+(medium)``).
 """
 from __future__ import annotations
 
@@ -87,6 +91,7 @@ def measures(python, dp, pkg, one, twelve, out):
         return run([dp, "warmup"])
 
     m = {"import dotpuzzle": lambda: run([python, "-c", "import dotpuzzle"]),
+         "import dotpuzzle.api": lambda: run([python, "-c", "import dotpuzzle.api"]),
          "dotpuzzle --help": lambda: run([dp, "--help"]),
          "first make after install": first}
     if has_warmup(dp):
@@ -102,6 +107,7 @@ def main(argv=None):
     ap.add_argument("--venv", action="append", default=[], metavar="NAME=DIR")
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--first-runs", type=int, default=2)
+    ap.add_argument("--only", default="", help="comma-separated parts of the measures' names")
     a = ap.parse_args(argv)
     venvs = [v.split("=", 1) for v in a.venv] or [("this", os.path.dirname(
         os.path.dirname(sys.executable)))]
@@ -115,9 +121,12 @@ def main(argv=None):
         table[name] = measures(python, dp, pkg, one, twelve, out)
         run([dp, "make", one, "-o", out])                   # the cache written, if need be
     rows = list(dict.fromkeys(k for m in table.values() for k in m))
+    if a.only:
+        rows = [r for r in rows if any(w.strip() in r for w in a.only.split(","))]
     names = [n for n, _ in venvs]
-    print("| measure | load | " + " | ".join(f"{n} wall s | {n} CPU s" for n in names) + " |")
-    print("|---|---|" + "---:|---:|" * len(names))
+    print("| measure | load | " + " | ".join(f"{n} wall s | {n} CPU s" for n in names)
+          + "".join(f" | {n}/{names[0]} wall" for n in names[1:]) + " |")
+    print("|---|---|" + "---:|---:|" * len(names) + "---:|" * (len(names) - 1))
     for row in rows:
         n_runs = a.first_runs if row.startswith(("first", "warmup")) else a.runs
         got = {n: [] for n in names}
@@ -140,6 +149,9 @@ def main(argv=None):
             w = sorted(x[0] for x in xs)[len(xs) // 2]
             c = sorted(x[1] for x in xs)[len(xs) // 2]
             cells.append(f"{w:.2f} | {c:.2f}")
+        for n in names[1:]:
+            pairs = [b[0] / a0[0] for a0, b in zip(got[names[0]], got[n])]
+            cells.append(f"{sorted(pairs)[len(pairs) // 2]:.2f}" if pairs else "")
         print(f"| {row} | {load0:.1f}-{os.getloadavg()[0]:.1f} | " + " | ".join(cells) + " |",
               flush=True)
 
