@@ -38,7 +38,7 @@ def _loaded_by(module):
                                     "dotpuzzle.cli.commands", "dotpuzzle.options"])
 def test_the_api_and_the_cli_import_no_later_stage(module):
     loaded = set(_loaded_by(module))
-    assert not [m for m in LATER + NEVER + SCIPYS + ("onnxruntime",) if m in loaded]
+    assert not [m for m in LATER + NEVER + SCIPYS + ("scipy", "onnxruntime") if m in loaded]
 
 
 def test_the_subject_stage_reaches_its_model_without_scipy():
@@ -46,7 +46,7 @@ def test_the_subject_stage_reaches_its_model_without_scipy():
     # model's module and onnxruntime (imported by the session's thread), no scipy submodule
     loaded = set(_loaded_by("dotpuzzle.subject.find"))
     assert "dotpuzzle.subject.model" in loaded
-    assert not [m for m in LATER + NEVER + SCIPYS + ("onnxruntime",) if m in loaded]
+    assert not [m for m in LATER + NEVER + SCIPYS + ("scipy", "onnxruntime") if m in loaded]
 
 
 ORDER = f"""

@@ -39,8 +39,8 @@ from .zoo import SubjectModel, shipped_model
 # The classical stage's modules (the graph cut, the saliency measures: scipy.sparse's
 # solvers, skimage's SLIC) are imported where they are used: the model's first pass, on
 # make's subject thread, then needs only this module, .model and onnxruntime, and begins
-# while the main thread imports the edge stage (mask and supports load scipy.ndimage on
-# their first call, not here).
+# while the main thread imports the edge stage (mask and supports import scipy.ndimage in
+# their functions, not here).
 
 MODES = ("auto", "rect", "mask", "all")
 #: How ``auto`` and ``rect`` find the mask: the model, or the classical saliency + graph cut

@@ -11,10 +11,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from PIL import Image, UnidentifiedImageError
-import scipy        # scipy.ndimage loads on its first use (scipy's submodules are lazy):
-                    # make's subject thread imports this before its first model pass
 
 from ..errors import InputError
+
+# scipy.ndimage is imported in the functions that use it: make's subject thread imports this
+# module before its first model pass, which needs no scipy (api._later_stages)
 
 _EIGHT = np.ones((3, 3), bool)
 
@@ -35,7 +36,8 @@ def clean_mask(mask: np.ndarray, island: float = 0.15, hole: float = 0.03) -> np
     -------
     ndarray of bool, shape (H, W)
     """
-    pieces, n = scipy.ndimage.label(mask, _EIGHT)
+    from scipy import ndimage as ndi
+    pieces, n = ndi.label(mask, _EIGHT)
     if n == 0:
         return mask.copy()
     sizes = np.bincount(pieces.ravel())
@@ -43,7 +45,7 @@ def clean_mask(mask: np.ndarray, island: float = 0.15, hole: float = 0.03) -> np
     keep = sizes >= island * sizes.max()
     keep[0] = False
     out = keep[pieces]
-    holes, m = scipy.ndimage.label(~out)
+    holes, m = ndi.label(~out)
     if m:
         size = np.bincount(holes.ravel())
         frame = np.unique(np.concatenate([holes[0], holes[-1], holes[:, 0], holes[:, -1]]))
@@ -107,6 +109,7 @@ def judge(mask: np.ndarray, min_area: float = 0.01, max_area: float = 0.7,
     main_piece : float
         The least share of the mask in its largest piece.
     """
+    from scipy import ndimage as ndi
     h, w = mask.shape
     area = float(mask.mean())
     frame = np.concatenate([mask[0], mask[-1], mask[1:-1, 0], mask[1:-1, -1]])
@@ -115,7 +118,7 @@ def judge(mask: np.ndarray, min_area: float = 0.01, max_area: float = 0.7,
     upper = (3 * h) // 4
     across = min(mask[:upper, 0].sum(), mask[:upper, -1].sum()) > span * h
     down = min(mask[0].sum(), mask[-1].sum()) > span * w
-    pieces, n = scipy.ndimage.label(mask, _EIGHT)
+    pieces, n = ndi.label(mask, _EIGHT)
     largest = np.bincount(pieces.ravel())[1:].max() / max(mask.sum(), 1) if n else 0.0
     side, side_share = max(sides.items(), key=lambda kv: kv[1])
     lead = "no clear subject: what stands out"
@@ -173,9 +176,10 @@ def judge_saliency(saliency: np.ndarray, mask: np.ndarray, peak: float,
     -------
     Verdict
     """
+    from scipy import ndimage as ndi
     area = float(mask.mean())
     frame = np.concatenate([mask[0], mask[-1], mask[1:-1, 0], mask[1:-1, -1]])
-    n = scipy.ndimage.label(saliency >= threshold, _EIGHT)[1]
+    n = ndi.label(saliency >= threshold, _EIGHT)[1]
     held = float(saliency[mask].sum() / max(float(saliency.sum()), 1e-9))
     sure = max(float((saliency >= threshold).mean()), 1e-9)
     unsure = float(((saliency > 0.2) & (saliency < 0.8)).mean()) / sure

@@ -14,10 +14,11 @@ from __future__ import annotations
 
 import numpy as np
 from PIL import Image
-import scipy        # scipy.ndimage loads on its first use (scipy's submodules are lazy):
-                    # make's subject thread imports this before its first model pass
 
 from .mask import clean_mask
+
+# scipy.ndimage is imported in the functions that use it: make's subject thread imports this
+# module before its first model pass, which needs no scipy (api._later_stages)
 
 #: The opening's disc: this share of the mask's largest inscribed radius (0.3-0.7 change the
 #: same one photo of the 40 val masks, 42049, the plateau's middle taken)
@@ -44,10 +45,11 @@ def _opened(mask, radius):
     """The opening of ``mask`` by a disc of ``radius`` (outside the image is background),
     from two distance transforms: erosion keeps what lies over ``radius`` from the
     background, dilation what lies within ``radius`` of that."""
-    inner = scipy.ndimage.distance_transform_edt(np.pad(mask, 1))[1:-1, 1:-1] > radius
+    from scipy import ndimage as ndi
+    inner = ndi.distance_transform_edt(np.pad(mask, 1))[1:-1, 1:-1] > radius
     if not inner.any():
         return inner
-    return scipy.ndimage.distance_transform_edt(~inner) <= radius
+    return ndi.distance_transform_edt(~inner) <= radius
 
 
 def mask_body(mask: np.ndarray, core: float = CORE, size: int = SIZE):
@@ -63,12 +65,13 @@ def mask_body(mask: np.ndarray, core: float = CORE, size: int = SIZE):
     scale : float
         The small copy's size over the mask's.
     """
+    from scipy import ndimage as ndi
     h, w = mask.shape
     scale = min(1.0, size / max(h, w))
     small = _small(mask, (max(1, round(h * scale)), max(1, round(w * scale))))
     if not small.any():
         return small, small, 0.0, scale
-    radius = core * scipy.ndimage.distance_transform_edt(np.pad(small, 1)).max()
+    radius = core * ndi.distance_transform_edt(np.pad(small, 1)).max()
     return small, _opened(small, radius), radius, scale
 
 
@@ -101,21 +104,22 @@ def drop_supports(mask: np.ndarray, first: np.ndarray, zoomed: np.ndarray,
         ``mask`` itself when nothing is dropped, else a new mask, cleaned
         (:func:`.clean_mask`).
     """
+    from scipy import ndimage as ndi
     h, w = mask.shape
     small, body, radius, _ = mask_body(mask, core, size)
     if not small.any():
         return mask
     shape = small.shape
-    parts, n = scipy.ndimage.label(small & ~body, _EIGHT)
+    parts, n = ndi.label(small & ~body, _EIGHT)
     if n == 0:
         return mask
     # the first pass's thin parts that reach the frame
-    runs, _ = scipy.ndimage.label((_small(first, shape) | small) & ~body, _EIGHT)
+    runs, _ = ndi.label((_small(first, shape) | small) & ~body, _EIGHT)
     edge = np.unique(np.concatenate([runs[0], runs[-1], runs[:, 0], runs[:, -1]]))
     reach = np.isin(runs, edge[edge > 0])
     sure = _small(zoomed >= 0.5, shape)
     drop = np.zeros(n + 1, bool)
-    for k, where in enumerate(scipy.ndimage.find_objects(parts), start=1):
+    for k, where in enumerate(ndi.find_objects(parts), start=1):
         piece = parts[where] == k
         length = max(piece.shape)
         drop[k] = (length >= long * radius and reach[where][piece].any()
@@ -124,7 +128,7 @@ def drop_supports(mask: np.ndarray, first: np.ndarray, zoomed: np.ndarray,
         return mask
     # grown by a small pixel into the background first: where a support's edge covers less
     # than half of a small pixel, its full-size rows would be left as a hair along it
-    grown = scipy.ndimage.binary_dilation(drop[parts], _EIGHT, mask=~body)
+    grown = ndi.binary_dilation(drop[parts], _EIGHT, mask=~body)
     gone = np.asarray(Image.fromarray(grown.astype(np.uint8) * 255)
                       .resize((w, h), Image.NEAREST)) > 0
     return clean_mask(mask & ~gone)
