@@ -25,9 +25,9 @@ from importlib.util import find_spec
 # Only what make needs before its subject thread starts is imported here (the options, the
 # photo's loading, the model's session: numpy, Pillow, no scipy). The later stages (image's
 # edges, walk/, drawing's line, puzzle/: scipy, skimage, rustworkx, reportlab, 0.6 s idle)
-# are imported by the functions that use them, and by make on its main thread once the
-# model's first pass has begun on the subject's (:func:`_later_stages`): onnxruntime's run
-# releases the GIL, so the imports take the other core instead of delaying the model.
+# are imported by the functions that use them, and by make on its main thread once it has
+# started the subject's (:func:`_later_stages`): onnxruntime's runs release the GIL, so the
+# imports take the other core instead of delaying the model's first pass.
 from .image import rows
 from .errors import InputError, UsageError
 from .drawing.traced import Drawing, check_level, puzzle_edges
@@ -719,10 +719,10 @@ def _onnxruntime_found() -> bool:
 def _later_stages(puzzle: bool = False) -> None:
     """The trace's modules, and with ``puzzle`` the puzzle stage's, imported now on this
     thread: what :func:`trace` and :func:`make_puzzle` would import on first use (scipy,
-    skimage, rustworkx, reportlab: 0.6 s idle). make's main thread calls it once the
-    subject's thread has begun the model's first pass, which releases the GIL, so that the
-    imports take the other core rather than delay the model. The image stage's come first:
-    its scipy.ndimage is what the subject's thread needs next (to clean the first mask)."""
+    skimage, rustworkx, reportlab: 0.6 s idle). make's main thread calls it once it has
+    started the subject's thread, whose model runs release the GIL, so that the imports
+    take the other core rather than delay the model. The image stage's come first: its
+    scipy.ndimage is what the subject's thread needs next (to clean the first mask)."""
     from .image import edges        # noqa: F401 - each imported for the time it takes
     from .walk import path          # noqa: F401
     from .drawing import line       # noqa: F401
