@@ -173,7 +173,7 @@ def subject_drawing(drawing: Drawing, subject, k: int, level: int, template, pag
     whole photo's contours are a group grown to ``line_per_dot`` dot spacings a dot
     (default :data:`LINE_PER_DOT`; 0: no group, its contours by rank alone)."""
     from .layout import SUBJECT_MARGIN, dot_spacing, picture_scale
-    from ..subject.contours import subject_contours
+    from ..subject.contours import contour_parts, subject_contours
 
     params, ph = drawing.params, drawing.photo
     if subject is None:
@@ -186,21 +186,24 @@ def subject_drawing(drawing: Drawing, subject, k: int, level: int, template, pag
     mm_per_px = picture_scale(template, (w, h), page, orientation)
     whole = subject.mask.all()
 
+    tolerance = params.detail_tolerance_mm / mm_per_px
+
     def contours(at, top=None):
-        return subject_contours(drawing.edges, subject.mask, k,
-                                params.detail_tolerance_mm / mm_per_px, at,
+        return subject_contours(drawing.edges, subject.mask, k, tolerance, at,
                                 snap_px=params.outline_snap, details=template.given_details,
                                 jump_share=np.inf if jumps == "lift"
                                 or line_per_dot == 0 else None,
                                 least_px=(line_per_dot or LINE_PER_DOT) * k
-                                * dot_spacing(template) / mm_per_px, top=top)
+                                * dot_spacing(template) / mm_per_px, top=top, parts=parts)
 
     # a subject's levels are nested as drawn: the top level's contours are walked (the
     # guard leaves out those whose jumps are long), and a lower level's thinned from those
     # and walked again; thinned before the walk, the guard's cuts made level 2 of the
     # astronaut's medium draw more inner line than level 3 (2418 px of line to 2293, with
-    # the u2netp-d3 stand-in's subject)
+    # the u2netp-d3 stand-in's subject). Both choose from one outline and set of pieces.
     lower = not whole and level is not None and level < drawing.edges.n_levels
+    parts = contour_parts(drawing.edges, subject.mask, tolerance, None if lower else level,
+                          params.outline_snap)
     chosen, details = contours(None if lower else level)
     if not chosen.segments:
         return drawing

@@ -23,6 +23,8 @@ and the details.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy import ndimage as ndi
 from scipy.spatial import cKDTree
@@ -50,14 +52,19 @@ def mask_outline(mask, edge_points=None, snap_px=3.0, min_share=0.08):
     -------
     list of ndarray, shape (k, 2), each closed (its last point repeats its first)
     """
-    padded = np.pad(np.asarray(mask, bool), 1).astype(np.uint8)
-    rings = [c[:, ::-1] - 1.0 for c in find_contours(padded, 0.5) if len(c) >= 8]
+    mask = np.asarray(mask, bool)
+    # marching squares on the mask's box grown by a pixel of the padding (no contour passes
+    # outside it): the same rings, in the same order, as on the whole padded mask
+    (y0, y1), (x0, x1) = _box(np.pad(mask, 1), 1)
+    padded = np.pad(mask, 1)[y0:y1, x0:x1].astype(np.uint8)
+    rings = [c[:, ::-1] + [x0 - 1.0, y0 - 1.0] for c in find_contours(padded, 0.5)
+             if len(c) >= 8]
     if not rings:
         return []
     sizes = np.array([length(r) for r in rings])
     keep = [r for r, s in zip(rings, sizes) if s >= min_share * sizes.max() and s >= 24]
     tree = cKDTree(edge_points) if edge_points is not None and len(edge_points) else None
-    h, w = padded.shape[0] - 2, padded.shape[1] - 2
+    h, w = mask.shape
     # a mask cut by the frame has its boundary half a pixel outside (the padding), and the
     # smoothing can carry it further: kept on the photo (the contract's picture_mm holds it)
     return [np.clip(_snap_ring(r, tree, snap_px), 0, [w - 1, h - 1]) for r in keep]
@@ -86,7 +93,7 @@ def _resample_closed(ring, step):
 def inner_pieces(edges: Edges, mask, level, margin_px=5.0, min_px=12.0):
     """The runs of the segments up to ``level`` that lie inside the mask, ``margin_px`` or more
     from its boundary; with each run's level. Runs shorter than ``min_px`` are left out."""
-    inside = ndi.distance_transform_edt(np.asarray(mask, bool)) > margin_px
+    inside = _inside(np.asarray(mask, bool), margin_px)
     h, w = inside.shape
     pieces, levels = [], []
     for seg, lv in zip(edges.segments, edges.levels):
@@ -104,6 +111,30 @@ def inner_pieces(edges: Edges, mask, level, margin_px=5.0, min_px=12.0):
                 pieces.append(run)
                 levels.append(int(lv))
     return pieces, np.array(levels, int)
+
+
+def _box(mask, grow):
+    """The rows and columns (start, stop) of ``mask``'s True pixels grown by ``grow`` pixels,
+    within the array; the whole array when it has none."""
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if not len(rows):
+        return (0, mask.shape[0]), (0, mask.shape[1])
+    return ((max(rows[0] - grow, 0), min(rows[-1] + 1 + grow, mask.shape[0])),
+            (max(cols[0] - grow, 0), min(cols[-1] + 1 + grow, mask.shape[1])))
+
+
+def _inside(mask, margin_px):
+    """The pixels of ``mask`` further than ``margin_px`` from its background: its Euclidean
+    distance transform over the photo, computed on the mask's box grown by one pixel (that
+    ring is background, and nearer than any background beyond it; on a side the box meets the
+    photo's frame, the photo's own edge, as over the whole photo). The same distances, so the
+    same pixels; under one pixel, the mask itself (the transform is 0 off it, 1 or more on it)."""
+    if 0.0 <= margin_px < 1.0:
+        return mask.copy()
+    (y0, y1), (x0, x1) = _box(mask, 1)
+    inside = np.zeros_like(mask)
+    inside[y0:y1, x0:x1] = ndi.distance_transform_edt(mask[y0:y1, x0:x1]) > margin_px
+    return inside
 
 
 def drawn_contours(edges: Edges, mask, snap_px=3.0, margin_px=5.0, min_px=12.0) -> Edges:
@@ -146,9 +177,43 @@ def turn_cost(poly, tolerance_px) -> int:
 JUMP_SHARE = 0.05
 
 
+@dataclass(frozen=True)
+class ContourParts:
+    """What :func:`subject_contours` chooses from: the subject's outline (:func:`mask_outline`)
+    and the inner pieces with their levels (:func:`inner_pieces`), with the settings they were
+    found with (``key``: the pieces' level, ``snap_px``, ``margin_px``, ``min_px``)."""
+    outline: tuple
+    pieces: tuple
+    levels: np.ndarray
+    key: tuple
+
+
+def contour_parts(edges: Edges, mask, tolerance_px, level=None, snap_px=3.0, margin_px=5.0,
+                  min_px=None) -> ContourParts:
+    """The outline and inner pieces :func:`subject_contours` of the same arguments chooses
+    from, found once for the calls that differ only in what they choose (a lower level's,
+    thinned from the top level's: ``top``); the parameters are :func:`subject_contours`'s."""
+    mask = np.asarray(mask, bool)
+    whole = mask.all()
+    key = _parts_key(edges, whole, tolerance_px, level, snap_px, margin_px, min_px)
+    inner_level, _, margin, least = key
+    outline = () if whole else tuple(mask_outline(mask, _points(edges), snap_px))
+    pieces, levels = inner_pieces(edges, mask, inner_level, margin, least)
+    return ContourParts(outline, tuple(pieces), levels, key)
+
+
+def _parts_key(edges, whole, tolerance_px, level, snap_px, margin_px, min_px):
+    """The settings the parts depend on: a subject's inner pieces are of the top level (then
+    thinned to ``level``), the whole photo's of ``level``, which has no margin to keep."""
+    level = edges.n_levels if level is None else int(level)
+    min_px = 3.0 * tolerance_px if min_px is None else float(min_px)
+    return (level if whole else edges.n_levels, float(snap_px),
+            0.0 if whole else float(margin_px), min_px)
+
+
 def subject_contours(edges: Edges, mask, dots, tolerance_px, level=None, snap_px=3.0,
                      margin_px=5.0, min_px=None, details=0, jump_share=None, least_px=0.0,
-                     top=None):
+                     top=None, parts=None):
     """The contours a puzzle of ``dots`` dots draws: the subject's outline and inner lines.
 
     Parameters
@@ -184,6 +249,9 @@ def subject_contours(edges: Edges, mask, dots, tolerance_px, level=None, snap_px
         A subject's contours at the top level as drawn (walked, those its jumps left out
         gone): a lower ``level``'s inner contours are thinned from its, not chosen again, so
         that a level's are among the next one's.
+    parts : ContourParts, optional
+        The outline and pieces of these arguments (:func:`contour_parts`), when already
+        found; a ValueError if found with other settings.
 
     Returns
     -------
@@ -196,11 +264,14 @@ def subject_contours(edges: Edges, mask, dots, tolerance_px, level=None, snap_px
     level = edges.n_levels if level is None else int(level)
     min_px = 3.0 * tolerance_px if min_px is None else float(min_px)
     whole = mask.all()
-    outline = [] if whole else mask_outline(mask, _points(edges), snap_px)
-    budget = int(dots) - sum(turn_cost(r, tolerance_px) for r in outline)
     # a subject's inner contours are chosen at the top level, then thinned to the level
-    pieces, levels = inner_pieces(edges, mask, level if whole else edges.n_levels,
-                                  0.0 if whole else margin_px, min_px)
+    key = _parts_key(edges, whole, tolerance_px, level, snap_px, margin_px, min_px)
+    if parts is None:
+        parts = contour_parts(edges, mask, tolerance_px, level, snap_px, margin_px, min_px)
+    elif parts.key != key:
+        raise ValueError(f"contour parts found with {parts.key}, not {key}")
+    outline, pieces, levels = list(parts.outline), list(parts.pieces), parts.levels
+    budget = int(dots) - sum(turn_cost(r, tolerance_px) for r in outline)
     share = JUMP_SHARE if jump_share is None else jump_share
     if top is not None and not whole:
         outline, chosen, chosen_levels = _drawn(top, outline)
