@@ -53,44 +53,65 @@ def optimal_vertices(const double[:, ::1] p, Py_ssize_t k, Py_ssize_t span, doub
     """PV eq. 2 for exactly ``k`` vertices; ``lower[b]`` is the first a a chord to b may start
     at (a forced vertex in between may not be skipped); a chord between two ``pinned``
     (forced) vertices may be shorter than ``min_gap``. Returns the indices, or empty."""
-    cdef Py_ssize_t n = p.shape[0], a, b, j, lo, arg
+    cdef Py_ssize_t n = p.shape[0], a, b, i, j, lo, m, j0, j1
     cdef const double[:, ::1] s = prefix_sums(p)
-    cdef double[:, ::1] cost = np.full((k, n), np.inf)
-    cdef int64_t[:, ::1] back = np.full((k, n), -1, np.int64)
+    # cost[b, j]: the least error of j + 1 vertices ending at b; a point's row contiguous
+    cdef double[:, ::1] cost = np.full((n, k), np.inf)
+    cdef int64_t[:, ::1] back = np.full((n, k), -1, np.int64)
     cdef double[::1] chord = np.empty(span)
-    cdef double gap2 = min_gap * min_gap, dx, dy, best, c
+    cdef int64_t[::1] start = np.empty(span, np.int64)
+    # the least and greatest j of a finite cost[a, j] (none: jhi < jlo)
+    cdef int64_t[::1] jlo = np.full(n, k, np.int64)
+    cdef int64_t[::1] jhi = np.full(n, -1, np.int64)
+    cdef double gap2 = min_gap * min_gap, dx, dy, c, e
     cost[0, 0] = 0.0
+    jlo[0] = 0
+    jhi[0] = 0
     with nogil:
         # point by point, all vertex counts at once: E(a, b) of the chords into b does not
-        # depend on the count, so it is computed once (inf for one too short)
+        # depend on the count, so it is computed once. Only the chords that can win are
+        # visited: one too short, or from a point no path reaches, costs inf (never less
+        # than the best so far); each a in increasing order, so that the first least is
+        # kept for every count, as when the counts were the outer loop
         for b in range(1, n):
             lo = max(lower[b], b - span, 0)
+            m = 0
+            j0 = k
+            j1 = -1
             for a in range(lo, b):
+                if jhi[a] < jlo[a]:
+                    continue
                 dx = p[b, 0] - p[a, 0]
                 dy = p[b, 1] - p[a, 1]
                 if dx * dx + dy * dy < gap2 and not (pinned[a] and pinned[b]):
-                    chord[a - lo] = INFINITY
-                else:
-                    chord[a - lo] = _chord_error(p, s, a, b)
+                    continue
+                start[m] = a
+                chord[m] = _chord_error(p, s, a, b)
+                m += 1
+                j0 = min(j0, jlo[a] + 1)
+                j1 = max(j1, jhi[a] + 1)
             # vertex j + 1 leaves room for the k - j - 1 after it, and follows the j before it
-            for j in range(max(1, b - n + k), min(k - 1, b) + 1):
-                best = INFINITY
-                arg = -1
-                for a in range(lo, b):
-                    # a chord not drawn, or from a point no path reaches, costs inf: never best
-                    c = cost[j - 1, a] + chord[a - lo]
-                    if c < best:
-                        best = c
-                        arg = a
-                cost[j, b] = best
-                back[j, b] = arg
-    if cost[k - 1, n - 1] == INFINITY:
+            j0 = max(j0, max(1, b - n + k))
+            j1 = min(j1, min(k - 1, b))
+            for i in range(m):
+                a = start[i]
+                e = chord[i]
+                for j in range(j0, j1 + 1):
+                    c = cost[a, j - 1] + e
+                    if c < cost[b, j]:
+                        cost[b, j] = c
+                        back[b, j] = a
+            for j in range(j0, j1 + 1):
+                if cost[b, j] < INFINITY:
+                    jlo[b] = min(jlo[b], j)
+                    jhi[b] = max(jhi[b], j)
+    if cost[n - 1, k - 1] == INFINITY:
         return np.zeros(0, np.int64)
     out = np.empty(k, np.int64)
     b = n - 1
     for j in range(k - 1, -1, -1):
         out[j] = b
-        b = back[j, b]
+        b = back[b, j]
     return out
 
 
