@@ -116,6 +116,26 @@ def test_optimal_vertices_kernel_against_the_count_by_count_search(seed):
     assert len(got) == k and np.array_equal(got, want)
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_optimal_vertices_kernel_keeps_the_first_least_where_chords_tie_or_cannot_be_drawn(seed):
+    # points on a lattice (equal errors: the first least chord must be kept, as the count by
+    # count search keeps it), short spans and wide gaps (points no path reaches, chords too
+    # short): the kernel visits only the chords that can win, and must find the same vertices
+    from dotpuzzle.puzzle.chords import _optimal_vertices
+    rng = np.random.default_rng(100 + seed)
+    n, k = 90, [18, 13, 20, 30, 12, 25][seed]
+    p = np.round(np.cumsum(rng.normal(0, 1.5, (n, 2)), axis=0))
+    lower = np.zeros(n, np.int64)
+    pinned = np.zeros(n, bool)
+    pinned[[0, n - 1, 40]] = True
+    lower[41:] = 40
+    span, gap = [6, 8, 10, 12, 30, 7][seed], [0.0, 1.0, 2.5, 1.5, 4.0, 2.0][seed]
+    got = _optimal_vertices(p, k, span, gap, lower, pinned)
+    want = _ref_optimal_vertices(p, k, span, gap, lower, pinned)
+    assert np.array_equal(got, want)
+    assert len(want) == k
+
+
 def _every_offender(xy, gap, clear):
     """:func:`chords._offenders` from the K x K distances and every chord."""
     from dotpuzzle.puzzle import chords
