@@ -221,3 +221,77 @@ def test_a_subjects_puzzle_says_the_level_it_was_drawn_at(chelsea_drawing, chels
         pz = make_puzzle(chelsea_drawing, level, difficulty="easy", template=template,
                          subject=chelsea_subject)
         assert pz.level == want and result_json(chelsea_drawing, puzzle=pz)["level"] == want
+
+
+# -- found once: the outline and pieces of both levels' calls, on the mask's box -------------
+
+def _blobs(seed, shape=(90, 120)):
+    """A mask of a few discs and boxes, some cut by the frame, one with a hole."""
+    rng = np.random.default_rng(seed)
+    yy, xx = np.mgrid[:shape[0], :shape[1]]
+    mask = np.zeros(shape, bool)
+    for _ in range(3):
+        cy, cx = rng.uniform(-10, shape[0] + 10), rng.uniform(-10, shape[1] + 10)
+        mask |= np.hypot(yy - cy, xx - cx) <= rng.uniform(8, 30)
+    y0, x0 = rng.integers(0, shape[0] - 20), rng.integers(0, shape[1] - 20)
+    mask[y0:y0 + 18, x0:x0 + 18] = True
+    mask[y0 + 6:y0 + 12, x0 + 6:x0 + 12] = False
+    return mask
+
+
+@pytest.mark.parametrize("seed", range(8))
+@pytest.mark.parametrize("margin", [0.0, 0.5, 1.0, 2.5, 5.0])
+def test_the_inner_margin_on_the_masks_box_is_the_whole_photos(seed, margin):
+    from scipy import ndimage as ndi
+    from dotpuzzle.subject.contours import _inside
+    mask = _blobs(seed)
+    want = ndi.distance_transform_edt(mask) > margin
+    assert np.array_equal(_inside(mask, margin), want)
+    assert _inside(mask, margin).sum() < mask.sum() or margin < 1     # the margin bites
+    for whole in (np.ones_like(mask), np.zeros_like(mask)):
+        assert np.array_equal(_inside(whole, margin), ndi.distance_transform_edt(whole) > margin)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_the_outline_on_the_masks_box_is_the_whole_padded_masks(seed):
+    from skimage.measure import find_contours
+    mask = _blobs(seed)
+    whole = [c[:, ::-1] - 1.0 for c in find_contours(np.pad(mask, 1).astype(np.uint8), 0.5)
+             if len(c) >= 8]
+    from dotpuzzle.subject import contours
+    got = contours.mask_outline(mask, snap_px=0.0, min_share=0.0)
+    # the rings as found, before the snap: the same points in the same order
+    boxed = []
+    orig = contours._snap_ring
+    try:
+        contours._snap_ring = lambda ring, tree, snap: boxed.append(ring) or ring
+        contours.mask_outline(mask, snap_px=0.0, min_share=0.0)
+    finally:
+        contours._snap_ring = orig
+    keep = [r for r in whole if contours.length(r) >= 24]
+    assert len(boxed) == len(keep) == len(got) >= 1
+    assert all(np.array_equal(a, b) for a, b in zip(boxed, keep))
+
+
+def test_contours_chosen_from_parts_found_once_are_those_found_anew(astronaut):
+    from dotpuzzle.subject.contours import contour_parts
+    drawing, subject = astronaut
+    edges, mask = drawing.edges, subject.mask
+    tol = 2.0
+    parts = contour_parts(edges, mask, tol)
+    top, _ = subject_contours(edges, mask, 150, tol)
+    for lv in (1, 2, None):
+        for above in (None, top):
+            want = subject_contours(edges, mask, 150, tol, lv, details=3, top=above)
+            got = subject_contours(edges, mask, 150, tol, lv, details=3, top=above, parts=parts)
+            for a, b in ((want[0].segments, got[0].segments), (want[1], got[1])):
+                assert len(a) == len(b) and all(np.array_equal(x, y) for x, y in zip(a, b))
+            assert np.array_equal(want[0].levels, got[0].levels)
+    # the whole photo's pieces are of its level: parts of another level are refused
+    every = np.ones(edges.shape, bool)
+    one, three = contour_parts(edges, every, tol, 1), contour_parts(edges, every, tol, 3)
+    assert len(one.pieces) < len(three.pieces)
+    with pytest.raises(ValueError, match="contour parts"):
+        subject_contours(edges, every, 150, tol, 3, parts=one)
+    with pytest.raises(ValueError, match="contour parts"):
+        subject_contours(edges, mask, 150, 2 * tol, parts=parts)      # another min_px
