@@ -295,3 +295,34 @@ def test_contours_chosen_from_parts_found_once_are_those_found_anew(astronaut):
         subject_contours(edges, every, 150, tol, 3, parts=one)
     with pytest.raises(ValueError, match="contour parts"):
         subject_contours(edges, mask, 150, 2 * tol, parts=parts)      # another min_px
+
+
+def _every_inner_piece(edges, mask, level, margin_px, min_px):
+    """:func:`inner_pieces` segment by segment, the margin from the distance transform."""
+    from scipy import ndimage as ndi
+    from dotpuzzle.polyline import length
+    inside = ndi.distance_transform_edt(mask) > margin_px
+    h, w = inside.shape
+    pieces, levels = [], []
+    for seg, lv in zip(edges.segments, edges.levels):
+        if lv > level:
+            continue
+        ins = inside[np.clip(np.rint(seg[:, 1]).astype(int), 0, h - 1),
+                     np.clip(np.rint(seg[:, 0]).astype(int), 0, w - 1)]
+        runs = np.flatnonzero(np.diff(np.concatenate([[0], ins.view(np.int8), [0]])))
+        for a, b in zip(runs[::2], runs[1::2]):
+            if b - a >= 2 and length(seg[a:b]) >= min_px:
+                pieces.append(seg[a:b])
+                levels.append(int(lv))
+    return pieces, levels
+
+
+@pytest.mark.parametrize("level,margin", [(1, 5.0), (2, 2.5), (3, 5.0), (3, 0.0)])
+def test_inner_pieces_are_the_segment_by_segment_runs(astronaut, level, margin):
+    from dotpuzzle.subject.contours import inner_pieces
+    drawing, subject = astronaut
+    got, got_levels = inner_pieces(drawing.edges, subject.mask, level, margin, 12.0)
+    want, want_levels = _every_inner_piece(drawing.edges, subject.mask, level, margin, 12.0)
+    assert len(got) == len(want) > 10
+    assert all(np.array_equal(a, b) for a, b in zip(got, want))
+    assert got_levels.tolist() == want_levels

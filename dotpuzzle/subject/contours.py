@@ -96,20 +96,28 @@ def inner_pieces(edges: Edges, mask, level, margin_px=5.0, min_px=12.0):
     inside = _inside(np.asarray(mask, bool), margin_px)
     h, w = inside.shape
     pieces, levels = [], []
-    for seg, lv in zip(edges.segments, edges.levels):
-        if lv > level:
+    chosen = [i for i, lv in enumerate(edges.levels) if lv <= level]
+    if not chosen:
+        return pieces, np.array(levels, int)
+    # every point's pixel looked up at once; the segments' runs found one by one
+    segs = [edges.segments[i] for i in chosen]
+    pts = np.concatenate(segs)
+    x = np.clip(np.rint(pts[:, 0]).astype(int), 0, w - 1)
+    y = np.clip(np.rint(pts[:, 1]).astype(int), 0, h - 1)
+    ins_all = inside[y, x]
+    ends = np.cumsum([len(seg) for seg in segs])
+    starts = ends - [len(seg) for seg in segs]
+    count = np.concatenate([[0], np.cumsum(ins_all)])
+    for i, seg, a0, a1 in zip(chosen, segs, starts, ends):
+        if count[a1] == count[a0]:          # no point of it inside
             continue
-        x = np.clip(np.rint(seg[:, 0]).astype(int), 0, w - 1)
-        y = np.clip(np.rint(seg[:, 1]).astype(int), 0, h - 1)
-        ins = inside[y, x]
-        if not ins.any():
-            continue
+        ins = ins_all[a0:a1]
         edges_of_runs = np.flatnonzero(np.diff(np.concatenate([[0], ins.view(np.int8), [0]])))
         for a, b in zip(edges_of_runs[::2], edges_of_runs[1::2]):
             run = seg[a:b]
             if len(run) >= 2 and length(run) >= min_px:
                 pieces.append(run)
-                levels.append(int(lv))
+                levels.append(int(edges.levels[i]))
     return pieces, np.array(levels, int)
 
 
@@ -305,14 +313,17 @@ def subject_contours(edges: Edges, mask, dots, tolerance_px, level=None, snap_px
     elif parts.key != key:
         raise ValueError(f"contour parts found with {parts.key}, not {key}")
     outline, pieces, levels = list(parts.outline), list(parts.pieces), parts.levels
-    budget = int(dots) - sum(turn_cost(r, tolerance_px) for r in outline)
     share = JUMP_SHARE if jump_share is None else jump_share
-    if top is not None and not whole:
+    if top is not None and not whole:       # thinned from the top level's: no budget
         outline, chosen, chosen_levels = _drawn(top, outline)
-    elif whole and np.isfinite(share):
-        chosen, chosen_levels = _grown(pieces, levels, budget, tolerance_px, share, least_px)
     else:
-        chosen, chosen_levels = _by_rank(pieces, levels, budget, tolerance_px, outline, share)
+        budget = int(dots) - sum(turn_cost(r, tolerance_px) for r in outline)
+        if whole and np.isfinite(share):
+            chosen, chosen_levels = _grown(pieces, levels, budget, tolerance_px, share,
+                                           least_px)
+        else:
+            chosen, chosen_levels = _by_rank(pieces, levels, budget, tolerance_px, outline,
+                                             share)
     if not whole:
         chosen, chosen_levels = _at_level(chosen, chosen_levels, tolerance_px, level,
                                           edges.n_levels)
