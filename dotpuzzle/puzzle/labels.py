@@ -262,8 +262,10 @@ def line_cover(flat, line_pts, line_step):
     by a hair still reads as on it.
     """
     cell = 0.25
-    lo = np.minimum(line_pts.min(axis=0), flat[:, :2].min(axis=0)) - 1.0 - line_step
-    hi = np.maximum(line_pts.max(axis=0), flat[:, 2:].max(axis=0)) + 1.0 + line_step
+    # the boxes' extent column by column: a strided (n, 2) reduction along axis 0 took 1.3 ms
+    # of an expert's 35 000 boxes, a column's 0.03 (the same minima)
+    lo = np.minimum(line_pts.min(axis=0), [flat[:, 0].min(), flat[:, 1].min()]) - 1.0 - line_step
+    hi = np.maximum(line_pts.max(axis=0), [flat[:, 2].max(), flat[:, 3].max()]) + 1.0 + line_step
     shape = np.ceil((hi - lo) / cell).astype(int) + 2
     gi = ((line_pts - lo) / cell).astype(int)
     # exact in 32 bits: each sum of the table counts some of the line's samples, of which
