@@ -240,7 +240,7 @@ def _blobs(seed, shape=(90, 120)):
 
 
 @pytest.mark.parametrize("seed", range(8))
-@pytest.mark.parametrize("margin", [0.0, 0.5, 1.0, 1.5, 2.5, 3.6, 5.0, 7.2])
+@pytest.mark.parametrize("margin", [-1.0, 0.0, 0.5, 1.0, 1.5, 2.5, 3.6, 5.0, 7.2])
 def test_the_inner_margin_on_the_masks_box_is_the_whole_photos(seed, margin):
     from scipy import ndimage as ndi
     from dotpuzzle.subject.contours import _inside

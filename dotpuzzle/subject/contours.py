@@ -55,8 +55,9 @@ def mask_outline(mask, edge_points=None, snap_px=3.0, min_share=0.08):
     mask = np.asarray(mask, bool)
     # marching squares on the mask's box grown by a pixel of the padding (no contour passes
     # outside it): the same rings, in the same order, as on the whole padded mask
-    (y0, y1), (x0, x1) = _box(np.pad(mask, 1), 1)
-    padded = np.pad(mask, 1)[y0:y1, x0:x1].astype(np.uint8)
+    padded = np.pad(mask, 1)
+    (y0, y1), (x0, x1) = _box(padded, 1)
+    padded = padded[y0:y1, x0:x1].astype(np.uint8)
     rings = [c[:, ::-1] + [x0 - 1.0, y0 - 1.0] for c in find_contours(padded, 0.5)
              if len(c) >= 8]
     if not rings:
@@ -138,8 +139,10 @@ def _inside(mask, margin_px):
     meets the photo's frame, the photo's own edge, as over the whole photo): the mask eroded
     by the disc of the offsets the transform measures within ``margin_px``
     (:func:`_eroded`). Under one pixel, the mask itself (the transform is 0 off it, 1 or
-    more on it); a mask without background, the transform's own."""
-    if 0.0 <= margin_px < 1.0:
+    more on it); under 0, every pixel; a mask without background, the transform's own."""
+    if margin_px < 0.0:
+        return np.ones_like(mask)
+    if margin_px < 1.0:
         return mask.copy()
     if mask.all():
         return ndi.distance_transform_edt(mask) > margin_px
