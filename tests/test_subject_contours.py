@@ -250,6 +250,16 @@ def test_the_inner_margin_on_the_masks_box_is_the_whole_photos(seed, margin):
     assert _inside(mask, margin).sum() < mask.sum() or margin < 1     # the margin bites
     for whole in (np.ones_like(mask), np.zeros_like(mask)):
         assert np.array_equal(_inside(whole, margin), ndi.distance_transform_edt(whole) > margin)
+    # masks smaller than the margin: a corner's few pixels, one pixel, a thin line, a thin ring
+    for box in ((slice(0, 2), slice(0, 3)), (slice(40, 41), slice(50, 51)),
+                (slice(10, 11), slice(5, 100)), (slice(0, 90), slice(60, 62))):
+        small = np.zeros_like(mask)
+        small[box] = True
+        assert np.array_equal(_inside(small, margin), ndi.distance_transform_edt(small) > margin)
+    ring = np.zeros((9, 9), bool)
+    ring[1:8, 1:8] = True
+    ring[3:6, 3:6] = False
+    assert np.array_equal(_inside(ring, margin), ndi.distance_transform_edt(ring) > margin)
 
 
 @pytest.mark.parametrize("seed", range(8))

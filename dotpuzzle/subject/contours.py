@@ -166,7 +166,7 @@ def _eroded(mask, margin_px):
     dx = np.arange(r + 1)
     for dy in range(-r, r + 1):
         within = np.sqrt(dx * dx + dy * dy) <= margin_px
-        if not within.any():
+        if not within.any() or abs(dy) >= h:    # a row shifted off the mask's box meets none
             continue
         half = int(dx[within].max())
         if half not in rows:
