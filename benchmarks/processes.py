@@ -12,14 +12,15 @@ of the process and its children) of:
   the installed package emptied first, so every numba kernel compiles; Cython kernels were
   built at install);
 - ``dotpuzzle warmup`` on an empty cache, where the version has it;
-- a warm ``make`` of the 1 MP photo at the default difficulty and at expert;
+- a warm ``make`` of the 1 MP photo at the default difficulty (the classroom template's: easy,
+  30 dots; rows before 2026-12-24's late night called it "medium") and at expert;
 - a warm ``make`` of a 12 MP photo (4000x3000, the same picture), at the default work size.
 
 Prints a Markdown table of medians with the load average before and after each row's runs,
 and with two or more versions the median of each run's wall ratio to the first version's
 (the runs paired as they alternate, so that a change of load falls on both). ``--only
 WORDS`` keeps the measures whose name holds one of them (``--only import,help,warm make
-(medium)``).
+(default``).
 """
 from __future__ import annotations
 
@@ -96,7 +97,7 @@ def measures(python, dp, pkg, one, twelve, out):
          "first make after install": first}
     if has_warmup(dp):
         m["warmup, empty cache"] = warmup
-    m.update({"warm make (medium)": lambda: run(make),
+    m.update({"warm make (default: easy)": lambda: run(make),
               "warm make (expert)": lambda: run(make + ["--difficulty", "expert"]),
               "warm make, 12 MP photo": lambda: run([dp, "make", twelve, "-o", out])})
     return m
