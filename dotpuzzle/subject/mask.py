@@ -11,9 +11,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from PIL import Image, UnidentifiedImageError
-from scipy import ndimage as ndi
 
 from ..errors import InputError
+
+# scipy.ndimage is imported in the functions that use it: make's subject thread imports this
+# module before its first model pass, which needs no scipy (api._later_stages)
 
 _EIGHT = np.ones((3, 3), bool)
 
@@ -34,6 +36,7 @@ def clean_mask(mask: np.ndarray, island: float = 0.15, hole: float = 0.03) -> np
     -------
     ndarray of bool, shape (H, W)
     """
+    from scipy import ndimage as ndi
     pieces, n = ndi.label(mask, _EIGHT)
     if n == 0:
         return mask.copy()
@@ -106,6 +109,7 @@ def judge(mask: np.ndarray, min_area: float = 0.01, max_area: float = 0.7,
     main_piece : float
         The least share of the mask in its largest piece.
     """
+    from scipy import ndimage as ndi
     h, w = mask.shape
     area = float(mask.mean())
     frame = np.concatenate([mask[0], mask[-1], mask[1:-1, 0], mask[1:-1, -1]])
@@ -172,6 +176,7 @@ def judge_saliency(saliency: np.ndarray, mask: np.ndarray, peak: float,
     -------
     Verdict
     """
+    from scipy import ndimage as ndi
     area = float(mask.mean())
     frame = np.concatenate([mask[0], mask[-1], mask[1:-1, 0], mask[1:-1, -1]])
     n = ndi.label(saliency >= threshold, _EIGHT)[1]

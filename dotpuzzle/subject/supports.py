@@ -14,9 +14,11 @@ from __future__ import annotations
 
 import numpy as np
 from PIL import Image
-from scipy import ndimage as ndi
 
 from .mask import clean_mask
+
+# scipy.ndimage is imported in the functions that use it: make's subject thread imports this
+# module before its first model pass, which needs no scipy (api._later_stages)
 
 #: The opening's disc: this share of the mask's largest inscribed radius (0.3-0.7 change the
 #: same one photo of the 40 val masks, 42049, the plateau's middle taken)
@@ -43,6 +45,7 @@ def _opened(mask, radius):
     """The opening of ``mask`` by a disc of ``radius`` (outside the image is background),
     from two distance transforms: erosion keeps what lies over ``radius`` from the
     background, dilation what lies within ``radius`` of that."""
+    from scipy import ndimage as ndi
     inner = ndi.distance_transform_edt(np.pad(mask, 1))[1:-1, 1:-1] > radius
     if not inner.any():
         return inner
@@ -62,6 +65,7 @@ def mask_body(mask: np.ndarray, core: float = CORE, size: int = SIZE):
     scale : float
         The small copy's size over the mask's.
     """
+    from scipy import ndimage as ndi
     h, w = mask.shape
     scale = min(1.0, size / max(h, w))
     small = _small(mask, (max(1, round(h * scale)), max(1, round(w * scale))))
@@ -100,6 +104,7 @@ def drop_supports(mask: np.ndarray, first: np.ndarray, zoomed: np.ndarray,
         ``mask`` itself when nothing is dropped, else a new mask, cleaned
         (:func:`.clean_mask`).
     """
+    from scipy import ndimage as ndi
     h, w = mask.shape
     small, body, radius, _ = mask_body(mask, core, size)
     if not small.any():
