@@ -70,6 +70,7 @@ from dotpuzzle.subject import find as find_mod, supports
 from dotpuzzle.subject.find import (BOX_MARGIN, THRESHOLD, ZOOM_MARGIN, _box_around, _grown,
                                     _shrink, _square_saliency, _square_side, _threshold,
                                     model_mask, saliency_map)
+from dotpuzzle.subject.mask import unsure_share
 from dotpuzzle.subject.supports import drop_supports
 from dotpuzzle.subject.zoo import resolve_model, shipped_model
 from dotpuzzle.subject.guided import guided_filter
@@ -617,7 +618,7 @@ def _rect_both_ways(image, rect, model):
     one = clean_mask((grown >= THRESHOLD) & inside)
     bw, bh = box[2] - box[0], box[3] - box[1]
     return two, one, {"aspect": max(bw, bh) / min(bw, bh),
-                      "unsure": find_mod._unsure(grown[ys, xs])}
+                      "unsure": unsure_share(grown[ys, xs])}
 
 
 def rect_one_pass_study(photos, truth_dir, margin):

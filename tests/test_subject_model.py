@@ -9,7 +9,7 @@ import skimage.data
 from dotpuzzle.errors import UsageError
 from dotpuzzle.params import ParameterError, Params
 from dotpuzzle.subject import find, find_subject, model
-from dotpuzzle.subject.mask import judge, judge_saliency
+from dotpuzzle.subject.mask import judge, judge_saliency, unsure_share
 from dotpuzzle.subject.zoo import shipped_model
 
 from test_subject import H, W, _background, _disc, _iou
@@ -256,8 +256,8 @@ def test_unsure_is_half_sure_over_sure_area():
     sal[6, :8] = 0.3                                 # 8 half-sure
     sal[7, :8] = 0.85                                # 8 sure, not half-sure
     sal[8, :8] = 0.15                                # neither
-    assert find._unsure(sal) == pytest.approx(18 / 118)
-    assert find._unsure(np.zeros((4, 4), np.float32)) == 0.0
+    assert unsure_share(sal) == pytest.approx(18 / 118)
+    assert unsure_share(np.zeros((4, 4), np.float32)) == 0.0
 
 
 def test_one_pass_where_the_first_is_sure(monkeypatch, chelsea):
@@ -272,12 +272,12 @@ def test_one_pass_where_the_first_is_sure(monkeypatch, chelsea):
     s = find_subject(img)
     assert seen == [(H, W)] and not s.fallback and _iou(s.mask, disc) > 0.9
     sal, peak = model.model_saliency(img, shipped_model(), peak=True)
-    assert find._unsure(sal) < find.SURE_UNSURE
+    assert unsure_share(sal) < find.SURE_UNSURE
     first = find.clean_mask(sal >= find.THRESHOLD)
     assert np.array_equal(s.mask, first) and judge_saliency(sal, first, peak).clear
     bar, _ = _long_bar()
     sal = model.model_saliency(bar, shipped_model())
-    assert find._unsure(sal) < find.SURE_UNSURE
+    assert unsure_share(sal) < find.SURE_UNSURE
     seen.clear()
     assert not find_subject(bar).fallback and len(seen) == 2
     seen.clear()

@@ -33,7 +33,7 @@ from PIL import Image
 from ..errors import UsageError
 from ..image.lab import rgb_to_lab_planes
 from . import model as learned
-from .mask import Verdict, clean_mask, judge, judge_saliency, resize_mask
+from .mask import Verdict, clean_mask, judge, judge_saliency, resize_mask, unsure_share
 from .supports import drop_supports
 from .zoo import SubjectModel, shipped_model
 
@@ -284,7 +284,7 @@ def model_mask(image: np.ndarray, model: SubjectModel, rect=None) -> tuple[np.nd
         return first, judge_saliency(sal, first, peak, THRESHOLD)
     ys, xs = np.nonzero(first)
     box = (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1)
-    if _unsure(sal) <= SURE_UNSURE and _square_side(box, ZOOM_MARGIN) < SURE_SQUARE * max(h, w):
+    if unsure_share(sal, THRESHOLD) <= SURE_UNSURE and _square_side(box, ZOOM_MARGIN) < SURE_SQUARE * max(h, w):
         # sure already, and a zoom would move its outline by a few pixels (docs/subject.md);
         # a subject the first pass alone judges unclear is zoomed on still (it may be saved)
         verdict = judge_saliency(sal, first, peak, THRESHOLD)
@@ -299,13 +299,6 @@ def model_mask(image: np.ndarray, model: SubjectModel, rect=None) -> tuple[np.nd
     # judged before the supports go: what the model was sure of, not what is kept of it
     verdict = judge_saliency(both, found, peak, THRESHOLD)
     return drop_supports(found, first, zoomed), verdict
-
-
-def _unsure(sal):
-    """The area of ``sal`` between 0.2 and 0.8 over its area at least ``THRESHOLD``: how
-    half-sure the model is (:func:`.judge_saliency`'s ``unsure``, computed the same way)."""
-    sure = max(float((sal >= THRESHOLD).mean()), 1e-9)
-    return float(((sal > 0.2) & (sal < 0.8)).mean()) / sure
 
 
 def _square_side(box, margin):

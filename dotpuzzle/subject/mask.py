@@ -139,6 +139,14 @@ def judge(mask: np.ndarray, min_area: float = 0.01, max_area: float = 0.7,
     return Verdict(not reason, reason, area, frame_share, int(n))
 
 
+def unsure_share(saliency: np.ndarray, threshold: float = 0.5) -> float:
+    """How half-sure a model is: the area of ``saliency`` between 0.2 and 0.8 over its area
+    at least ``threshold`` (:func:`judge_saliency`'s ``max_unsure`` bounds it; auto's zoomed
+    pass is skipped where the first pass's is small, subject/find.py)."""
+    sure = max(float((saliency >= threshold).mean()), 1e-9)
+    return float(((saliency > 0.2) & (saliency < 0.8)).mean()) / sure
+
+
 def judge_saliency(saliency: np.ndarray, mask: np.ndarray, peak: float,
                    threshold: float = 0.5, min_peak: float = 0.5, min_area: float = 0.005,
                    max_area: float = 0.85, min_held: float = 0.65,
@@ -181,8 +189,7 @@ def judge_saliency(saliency: np.ndarray, mask: np.ndarray, peak: float,
     frame = np.concatenate([mask[0], mask[-1], mask[1:-1, 0], mask[1:-1, -1]])
     n = ndi.label(saliency >= threshold, _EIGHT)[1]
     held = float(saliency[mask].sum() / max(float(saliency.sum()), 1e-9))
-    sure = max(float((saliency >= threshold).mean()), 1e-9)
-    unsure = float(((saliency > 0.2) & (saliency < 0.8)).mean()) / sure
+    unsure = unsure_share(saliency, threshold)
     lead = "no clear subject:"
     if peak < min_peak:
         reason = f"{lead} nothing stands out (the model is at most {peak:.0%} sure of a pixel)"
