@@ -56,6 +56,10 @@ def __getattr__(name):
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
+def __dir__():
+    return sorted(set(globals()) | {"LINE_PER_DOT", "subject_drawing"})
+
+
 def trace(photo, params: Params = Params(), start=None, end=None, work_size: int = 1024,
           keep_filtered: bool = False) -> Drawing:
     """Edges, graph and Eulerian path of a photo (sections 4-5 of the paper).
@@ -565,16 +569,18 @@ def traced_with_subject(photo: Photo, params: Params, subject, model=None, start
     if kernels is None:
         kernels = kernel_share(model, subject, params.subject_method)
     model_runs = _runs_model(model, subject, params.subject_method) and _onnxruntime_found()
+    from .subject import find       # noqa: F401 - the subject's thread imports none of ours
+    imported = threading.Event()    # set once this thread has imported the later stages
     if not model_runs:
         # the classical stage imports scipy on the subject's thread: the later stages' imports
         # go first, so that no two threads import the same modules at once
-        _later_stages(puzzle)
+        _imported_later(imported, puzzle)
     notices = []
     subject_done = beside(_found_subject, photo, subject, model, params.subject_method,
-                          notices, kernels=kernels)
+                          notices, imported, kernels=kernels)
     try:
         if model_runs:
-            _later_stages(puzzle)       # while the model's first pass runs
+            _imported_later(imported, puzzle)       # while the model's first pass runs
         drawing = trace(photo, params, start, end, work_size, keep_filtered)
     except BaseException:               # KeyboardInterrupt too: the thread is awaited
         subject_done(wait_only=True)
@@ -588,16 +594,28 @@ def traced_with_subject(photo: Photo, params: Params, subject, model=None, start
     return replace(drawing, timings=timings, subject=found)
 
 
-def _found_subject(photo, subject, model, method, notices):
+def _found_subject(photo, subject, model, method, notices, imported):
     """The subject of ``photo`` as make uses it, and the seconds it took: a rectangle with
     nothing found in it falls back to the whole photo. The stage's notices go to
-    ``notices`` (said by the caller)."""
+    ``notices`` (said by the caller).
+
+    Two threads importing the same modules at once can meet a half-made one (scipy's,
+    on Python 3.11), so this thread imports nothing the caller's is importing: the model's
+    runs need only what was imported before this thread began, and the scipy.ndimage its
+    masks need next the caller imports first (:func:`_later_stages`; asked for while that
+    runs, it is waited for holding no import lock of this thread's). Anything else (the
+    classical stage, where onnxruntime is found but cannot be imported; the whole photo of
+    a rectangle's fallback) waits for ``imported``, set once the caller's imports are done."""
+    from .subject import model as learned
     from .subject.find import notices_kept
     t0 = time.perf_counter()
+    if not (_runs_model(model, subject, method) and learned.available()):
+        imported.wait()
     with notices_kept(notices):
         found = photo_subject(photo, subject, model, method=method)
     if found.fallback and found.method == "rect":
         # nothing found in the rectangle: the whole photo, not the rectangle's frame drawn
+        imported.wait()
         found = _fallen_back(found)
     return found, time.perf_counter() - t0
 
@@ -716,14 +734,25 @@ def _onnxruntime_found() -> bool:
         return False
 
 
+def _imported_later(imported: threading.Event, puzzle: bool) -> None:
+    """:func:`_later_stages`, then ``imported`` set, whatever is raised (the subject's thread
+    may be waiting for it)."""
+    try:
+        _later_stages(puzzle)
+    finally:
+        imported.set()
+
+
 def _later_stages(puzzle: bool = False) -> None:
     """The trace's modules, and with ``puzzle`` the puzzle stage's, imported now on this
     thread: what :func:`trace` and :func:`make_puzzle` would import on first use (scipy,
     skimage, rustworkx, reportlab: 0.6 s idle). make's main thread calls it once it has
     started the subject's thread, whose model runs release the GIL, so that the imports
     take the other core rather than delay the model. The image stage's come first: its
-    scipy.ndimage is what the subject's thread needs next (to clean the first mask)."""
-    from .image import edges        # noqa: F401 - each imported for the time it takes
+    scipy.ndimage is what the subject's thread needs next (to clean the first mask), and
+    it is imported first of all (:func:`_found_subject`)."""
+    from scipy import ndimage       # noqa: F401 - each imported for the time it takes
+    from .image import edges        # noqa: F401
     from .walk import path          # noqa: F401
     from .drawing import line       # noqa: F401
     if puzzle:

@@ -3,6 +3,7 @@ few and cheap, and the later stages' (scipy, skimage, rustworkx, reportlab) are 
 the main thread once the subject's thread, and with it the model's first pass, has begun.
 Each test runs a fresh interpreter, whose sys.modules is the fact tested."""
 import json
+import os
 import subprocess
 import sys
 
@@ -93,3 +94,55 @@ def test_the_classical_stage_imports_after_the_later_stages():
     assert seen["method"] == "saliency" or seen["method"] == "all"
     assert set(seen["at_start"]) >= {"scipy.ndimage", "dotpuzzle.image.edges",
                                      "dotpuzzle.puzzle.layout"}
+
+
+IMPORTS = f"""
+import json, sys, threading, time
+import dotpuzzle.api as api
+
+class Seen:
+    # every module imported anew (not found in sys.modules), with its thread and time
+    log = []
+    @classmethod
+    def find_spec(cls, name, path=None, target=None):
+        cls.log.append((threading.current_thread().name, name, time.perf_counter()))
+        return None
+
+sys.meta_path.insert(0, Seen)
+real_later = api._later_stages
+done = {{}}
+def later(puzzle=False):
+    try:
+        return real_later(puzzle)
+    finally:
+        done["at"] = time.perf_counter()
+api._later_stages = later
+drawing, puzzle = api.make({str(SAMPLES / "chelsea.jpg")!r}, work_size=160, dots=20)
+mine = [(n, t) for th, n, t in Seen.log if th.startswith("dotpuzzle-found")]
+print(json.dumps({{"method": drawing.subject.method, "names": [n for n, _ in mine],
+                  "before": [n for n, t in mine if t < done["at"]]}}))
+"""
+
+
+def test_the_subject_thread_imports_nothing_beside_the_later_stages():
+    # two threads importing the same modules at once can meet a half-made one: with the
+    # model, the subject's thread finds every module it needs imported (onnxruntime's aside,
+    # whose own modules nothing else imports)
+    seen = _run(IMPORTS)
+    assert seen["method"].startswith("model:")
+    assert [n for n in seen["names"] if not n.startswith("onnxruntime")] == []
+
+
+def test_a_broken_onnxruntime_waits_for_the_later_stages(tmp_path):
+    # onnxruntime found but failing to import: the classical stage runs on the subject's
+    # thread, its imports (scipy's, skimage's) only once the main thread's are done
+    stub = tmp_path / "stub" / "onnxruntime"
+    stub.mkdir(parents=True)
+    (stub / "__init__.py").write_text('raise ImportError("libonnxruntime.so: cannot open")\n')
+    out = subprocess.run([sys.executable, "-c", IMPORTS], capture_output=True, text=True,
+                         timeout=120, env={**os.environ, "PYTHONPATH": str(tmp_path / "stub")})
+    assert out.returncode == 0, out.stderr
+    seen = json.loads(out.stdout.strip().splitlines()[-1])
+    assert seen["method"] in ("saliency", "all")
+    assert "dotpuzzle.subject.graphcut" in seen["names"]    # imported on its thread ...
+    assert [n for n in seen["before"] if not n.startswith("onnxruntime")] == []   # ... after

@@ -283,7 +283,7 @@ def test_the_outline_on_the_masks_box_is_the_whole_padded_masks(seed):
     assert all(np.array_equal(a, b) for a, b in zip(boxed, keep))
 
 
-def test_contours_chosen_from_parts_found_once_are_those_found_anew(astronaut):
+def test_contour_parts_shared_by_calls_give_what_each_call_finds_anew(astronaut):
     from dotpuzzle.subject.contours import contour_parts
     drawing, subject = astronaut
     edges, mask = drawing.edges, subject.mask

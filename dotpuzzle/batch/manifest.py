@@ -29,8 +29,7 @@ def _point(text):
 
 def _cells(levels):
     """(column, parse, check, what a bad cell must be) for every option column, in order."""
-    from ..puzzle.template import MAX_DOTS
-    from ..puzzle.template import DIFFICULTY_DOTS
+    from ..puzzle.template import DIFFICULTY_DOTS, MAX_DOTS
     return (("level", int, lambda v: 1 <= v <= levels, f"must be a whole number in 1..{levels}"),
             ("dots", int, lambda v: 10 <= v <= MAX_DOTS,
              f"must be a whole number in 10..{MAX_DOTS}"),

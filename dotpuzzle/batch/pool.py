@@ -33,7 +33,7 @@ def _is_done(outdir, name, key):
 def _plans(job: Job, drawing, template):
     """(name, level, difficulty, title) of each puzzle, and the walk's span they share."""
     from .. import api
-    from ..puzzle.layout import dot_count
+    from ..puzzle.template import dot_count
 
     plans = []
     for name, level in job.outputs():

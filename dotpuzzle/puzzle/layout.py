@@ -27,7 +27,7 @@ from ..drawing.fonts import BOLD, REGULAR, register_fonts
 from .labels import dot_radii, merged_pairs, misattached, place_labels
 from ..drawing.line import Line
 from ..polyline import arclength, resample
-from .template import DIFFICULTY_DOTS, PAGES_MM, Template, dot_count
+from .template import DIFFICULTY_DOTS, MAX_DOTS, PAGES_MM, Template, dot_count  # noqa: F401
 from ..timing import Timings
 
 PT_MM = 25.4 / 72.0

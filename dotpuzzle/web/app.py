@@ -155,8 +155,7 @@ async def healthz(request: Request):
 
 async def api_options(request: Request):
     """GET /api/options: what the form offers, so the page never hard-codes it."""
-    from ..puzzle.template import DIFFICULTY_DOTS, builtin_names, load_template
-    from ..puzzle.template import MAX_DOTS
+    from ..puzzle.template import DIFFICULTY_DOTS, MAX_DOTS, builtin_names, load_template
     from ..subject.zoo import shipped_model
     st = request.app.state
     templates = []
