@@ -26,7 +26,7 @@ from importlib.util import find_spec
 # photo's loading, the model's session: numpy, Pillow, no scipy). The later stages (image's
 # edges, walk/, drawing's line, puzzle/: scipy, skimage, rustworkx, reportlab, 0.6 s idle)
 # are imported by the functions that use them, and by make on its main thread once it has
-# started the subject's (:func:`_later_stages`): onnxruntime's runs release the GIL, so the
+# started the subject's (:func:`import_later_stages`): onnxruntime's runs release the GIL, so the
 # imports take the other core instead of delaying the model's first pass.
 from .image import rows
 from .errors import InputError, UsageError
@@ -41,10 +41,10 @@ from .timing import Timings
 
 __all__ = ["Drawing", "JUMPS", "LINE_PER_DOT", "ORIENTATIONS", "PAGES", "beside",
            "check_level", "check_make_options", "check_subject", "default_title", "draw",
-           "edges", "edges_json", "kernel_share", "make", "make_puzzle", "model_for",
-           "params_from", "photo_subject", "puzzle_edges", "result_json", "save_json",
-           "subject_drawing", "subject_json", "subject_spec", "trace", "traced_with_subject",
-           "warm_subject_model"]
+           "edges", "edges_json", "import_later_stages", "kernel_share", "make",
+           "make_puzzle", "model_for", "params_from", "photo_subject", "puzzle_edges",
+           "result_json", "save_json", "subject_drawing", "subject_json", "subject_spec",
+           "trace", "traced_with_subject", "warm_subject_model"]
 
 
 def __getattr__(name):
@@ -549,7 +549,7 @@ def traced_with_subject(photo: Photo, params: Params, subject, model=None, start
         :func:`~dotpuzzle.subject.model.split`, where a model runs).
     puzzle : bool
         A puzzle is made of the drawing next (``make``): the puzzle stage's modules are
-        imported beside the model too (:func:`_later_stages`).
+        imported beside the model too (:func:`import_later_stages`).
 
     Returns
     -------
@@ -601,10 +601,11 @@ def _found_subject(photo, subject, model, method, notices, imported):
 
     Two threads importing the same modules at once can meet a half-made one (scipy's,
     on Python 3.11), so this thread imports nothing the caller's is importing: the model's
-    runs need only what was imported before this thread began, and the scipy.ndimage its
-    masks need next the caller imports first (:func:`_later_stages`; asked for while that
-    runs, it is waited for holding no import lock of this thread's). Anything else (the
-    classical stage, where onnxruntime is found but cannot be imported; the whole photo of
+    runs need only what was imported before this thread began (and onnxruntime's own
+    modules, which nothing else imports, where no session was begun early: draw), and the
+    scipy.ndimage its masks need next the caller imports first
+    (:func:`import_later_stages`; asked for while that runs, it is waited for holding no
+    import lock of this thread's). Anything else (the classical stage, where onnxruntime is found but cannot be imported; the whole photo of
     a rectangle's fallback) waits for ``imported``, set once the caller's imports are done."""
     from .subject import model as learned
     from .subject.find import notices_kept
@@ -735,15 +736,15 @@ def _onnxruntime_found() -> bool:
 
 
 def _imported_later(imported: threading.Event, puzzle: bool) -> None:
-    """:func:`_later_stages`, then ``imported`` set, whatever is raised (the subject's thread
+    """:func:`import_later_stages`, then ``imported`` set, whatever is raised (the subject's thread
     may be waiting for it)."""
     try:
-        _later_stages(puzzle)
+        import_later_stages(puzzle)
     finally:
         imported.set()
 
 
-def _later_stages(puzzle: bool = False) -> None:
+def import_later_stages(puzzle: bool = False) -> None:
     """The trace's modules, and with ``puzzle`` the puzzle stage's, imported now on this
     thread: what :func:`trace` and :func:`make_puzzle` would import on first use (scipy,
     skimage, rustworkx, reportlab: 0.6 s idle). make's main thread calls it once it has

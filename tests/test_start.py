@@ -109,14 +109,14 @@ class Seen:
         return None
 
 sys.meta_path.insert(0, Seen)
-real_later = api._later_stages
+real_later = api.import_later_stages
 done = {{}}
 def later(puzzle=False):
     try:
         return real_later(puzzle)
     finally:
         done["at"] = time.perf_counter()
-api._later_stages = later
+api.import_later_stages = later
 drawing, puzzle = api.make({str(SAMPLES / "chelsea.jpg")!r}, work_size=160, dots=20)
 mine = [(n, t) for th, n, t in Seen.log if th.startswith("dotpuzzle-found")]
 print(json.dumps({{"method": drawing.subject.method, "names": [n for n, _ in mine],

@@ -255,8 +255,10 @@ def model_mask(image: np.ndarray, model: SubjectModel, rect=None) -> tuple[np.nd
 
     ``auto`` (``rect`` None): the saliency of the whole image, thresholded at ``THRESHOLD``
     and cleaned (:func:`.clean_mask`), is the mask when the model is sure of it (its
-    half-sure area at most ``SURE_UNSURE`` of its sure area), the square below is smaller
-    than ``SURE_SQUARE`` of the photo's long side and :func:`.judge_saliency` finds it clear;
+    half-sure area at most ``SURE_UNSURE`` of its sure area), the zoomed pass's square
+    (below) is smaller than ``SURE_SQUARE`` of the photo's long side and
+    :func:`.judge_saliency` finds it clear (its supports kept: dropping them needs the zoomed
+    pass);
     otherwise the saliency of the square round that
     first mask's box grown by ``ZOOM_MARGIN`` (the model sees the subject at its full input
     size and in its own proportions, so its outline is finer), the two averaged (the zoomed
@@ -264,9 +266,9 @@ def model_mask(image: np.ndarray, model: SubjectModel, rect=None) -> tuple[np.nd
     (:func:`.clean_mask`); judged by both passes' confidence together
     (:func:`.judge_saliency`); then its supports dropped (:func:`.supports.drop_supports`:
     a long thin part the zoomed pass does not hold, which the first pass carries to the
-    frame, such as a perching bird's branch). ``rect``: the mean of the saliencies of the rectangle grown by
-    ``RECT_MARGIN`` and of the square round it grown by ``RECT_SQUARE_MARGIN``, the mask
-    inside the rectangle (the verdict is not used).
+    frame, such as a perching bird's branch). ``rect``: the mean of the saliencies of the
+    rectangle grown by ``RECT_MARGIN`` and of the square round it grown by
+    ``RECT_SQUARE_MARGIN``, the mask inside the rectangle (the verdict is not used).
     """
     h, w = image.shape[:2]
     if rect is not None:
@@ -284,7 +286,8 @@ def model_mask(image: np.ndarray, model: SubjectModel, rect=None) -> tuple[np.nd
         return first, judge_saliency(sal, first, peak, THRESHOLD)
     ys, xs = np.nonzero(first)
     box = (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1)
-    if unsure_share(sal, THRESHOLD) <= SURE_UNSURE and _square_side(box, ZOOM_MARGIN) < SURE_SQUARE * max(h, w):
+    sure = unsure_share(sal, THRESHOLD) <= SURE_UNSURE
+    if sure and _square_side(box, ZOOM_MARGIN) < SURE_SQUARE * max(h, w):
         # sure already, and a zoom would move its outline by a few pixels (docs/subject.md);
         # a subject the first pass alone judges unclear is zoomed on still (it may be saved)
         verdict = judge_saliency(sal, first, peak, THRESHOLD)

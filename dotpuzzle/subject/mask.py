@@ -15,7 +15,7 @@ from PIL import Image, UnidentifiedImageError
 from ..errors import InputError
 
 # scipy.ndimage is imported in the functions that use it: make's subject thread imports this
-# module before its first model pass, which needs no scipy (api._later_stages)
+# module before its first model pass, which needs no scipy (api.import_later_stages)
 
 _EIGHT = np.ones((3, 3), bool)
 

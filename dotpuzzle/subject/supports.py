@@ -18,7 +18,7 @@ from PIL import Image
 from .mask import clean_mask
 
 # scipy.ndimage is imported in the functions that use it: make's subject thread imports this
-# module before its first model pass, which needs no scipy (api._later_stages)
+# module before its first model pass, which needs no scipy (api.import_later_stages)
 
 #: The opening's disc: this share of the mask's largest inscribed radius (0.3-0.7 change the
 #: same one photo of the 40 val masks, 42049, the plateau's middle taken)

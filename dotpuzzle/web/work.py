@@ -145,6 +145,11 @@ def _traced(path, name, work_size, kw, early=None):
         _check_ends(photo, start, end)          # and these, before the model's run
         early = None if early is None else _early(early[0], kw, *early[1:])
         notices = []
+        if early is not None:
+            # the subject's thread may import the classical stage's modules: the trace's are
+            # imported first, so that two threads never import the same modules at once (a
+            # warmed worker has them already)
+            api.import_later_stages()
         done = None if early is None else api.beside(_timed, early[1], photo, notices,
                                                      kernels=early[2])
         try:
