@@ -148,6 +148,10 @@ def _session(path: str, n_threads: int):
     options.inter_op_num_threads = 1
     options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
     options.add_session_config_entry("session.intra_op.allow_spinning", "0")
+    # no memory pattern: the arena's planned blocks for u2netp took 195 MB more of resident
+    # memory and 50 000 more page faults a process (0.1-0.15 s of system time) for runs no
+    # faster (docs/benchmarks.md, section 14); the outputs are the same bits
+    options.enable_mem_pattern = False
     options.log_severity_level = 3          # no warnings on stderr about unused initialisers
     return ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
 
