@@ -117,10 +117,19 @@ def later(puzzle=False):
     finally:
         done["at"] = time.perf_counter()
 api.import_later_stages = later
+real_found = api._found_subject
+def found(*a, **k):
+    try:
+        return real_found(*a, **k)
+    finally:
+        done["found"] = time.perf_counter()
+api._found_subject = found
 drawing, puzzle = api.make({str(SAMPLES / "chelsea.jpg")!r}, work_size=160, dots=20)
 mine = [(n, t) for th, n, t in Seen.log if th.startswith("dotpuzzle-found")]
 print(json.dumps({{"method": drawing.subject.method, "names": [n for n, _ in mine],
-                  "before": [n for n, t in mine if t < done["at"]]}}))
+                  "before": [n for n, t in mine if t < done["at"]],
+                  "main_after": [n for th, n, t in Seen.log if th == "MainThread"
+                                 and done["at"] < t < done["found"]]}}))
 """
 
 
@@ -146,3 +155,4 @@ def test_a_broken_onnxruntime_waits_for_the_later_stages(tmp_path):
     assert seen["method"] in ("saliency", "all")
     assert "dotpuzzle.subject.graphcut" in seen["names"]    # imported on its thread ...
     assert [n for n in seen["before"] if not n.startswith("onnxruntime")] == []   # ... after
+    assert seen["main_after"] == []         # and the main thread imports none beside them
