@@ -14,6 +14,8 @@ __version__ = "0.2.0"
 
 import os as _os
 
+import lazy_loader
+
 # onnxruntime's telemetry, on its import, writes a session id file (.ses) into TMPDIR and
 # would report to Microsoft where there is a network: dotpuzzle keeps nothing and says
 # nothing about its users (docs/web.md), so it is off unless the user set it
@@ -35,20 +37,11 @@ _LAZY = {
     "puzzle.template": ("Template", "load_template"),
     "subject.zoo": ("SubjectModel", "resolve_model"),
 }
-_WHERE = {name: module for module, names in _LAZY.items() for name in names}
-
-
-def __getattr__(name):
-    if name in _WHERE:
-        import importlib
-        value = getattr(importlib.import_module("." + _WHERE[name], __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'dotpuzzle' has no attribute {name!r}")
+__getattr__, _lazy_dir, _ = lazy_loader.attach(__name__, submod_attrs=_LAZY)
 
 
 def __dir__():
-    return sorted(set(globals()) | set(_WHERE))
+    return sorted(set(globals()) | set(_lazy_dir()))
 
 
 __all__ = ["Params", "Photo", "load_photo", "photo_from_array", "Edges", "detect_edges",

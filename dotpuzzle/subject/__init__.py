@@ -6,6 +6,8 @@ distance and MB+ backgroundness, Zhang et al. 2015; manifold ranking, Yang et al
 :mod:`.graphcut` (GrabCut, Rother et al. 2004, on superpixels then pixels), :mod:`.maxflow`
 (Boykov-Kolmogorov), :mod:`.mask` (cleaning, judgement, loading).
 """
+import lazy_loader
+
 # Names are imported on first use (PEP 562, as the package's own __init__): make's subject
 # thread imports subject.model and its first model pass begins before the classical stage's
 # modules (scipy.sparse, the graph cut) are loaded, if ever.
@@ -13,20 +15,11 @@ _LAZY = {
     "find": ("MODES", "Subject", "find_subject", "subject_mask"),
     "mask": ("Verdict", "load_mask", "save_mask"),
 }
-_WHERE = {name: module for module, names in _LAZY.items() for name in names}
-
-
-def __getattr__(name):
-    if name in _WHERE:
-        import importlib
-        value = getattr(importlib.import_module("." + _WHERE[name], __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__, _lazy_dir, _ = lazy_loader.attach(__name__, submod_attrs=_LAZY)
 
 
 def __dir__():
-    return sorted(set(globals()) | set(_WHERE))
+    return sorted(set(globals()) | set(_lazy_dir()))
 
 
 __all__ = ["MODES", "Subject", "Verdict", "find_subject", "load_mask", "save_mask",

@@ -106,8 +106,9 @@ def inner_pieces(edges: Edges, mask, level, margin_px=5.0, min_px=12.0):
     x = np.clip(np.rint(pts[:, 0]).astype(int), 0, w - 1)
     y = np.clip(np.rint(pts[:, 1]).astype(int), 0, h - 1)
     ins_all = inside[y, x]
-    ends = np.cumsum([len(seg) for seg in segs])
-    starts = ends - [len(seg) for seg in segs]
+    sizes = np.array([len(seg) for seg in segs])
+    ends = np.cumsum(sizes)
+    starts = ends - sizes
     count = np.concatenate([[0], np.cumsum(ins_all)])
     for i, seg, a0, a1 in zip(chosen, segs, starts, ends):
         if count[a1] == count[a0]:          # no point of it inside
